@@ -1,0 +1,28 @@
+# Single-link flexible manipulator of Quyen et al. (2023), Table I.
+name: single_link
+description: Aluminium single-link arm with hub rotor and tip payload (single-link paper, Table I)
+model: single_link
+parameters:
+  length: 0.9               # l, m
+  area: 4.0e-4              # A, m^2
+  density: 2710.0           # rho, kg/m^3
+  second_moment: 1.33333e-8 # I = b h^3 / 12, m^4
+  youngs_modulus: 7.11e10   # E, N/m^2
+  hub_inertia: 5.86e-5      # J1 (link 1 and motor about O), kg m^2
+  payload_mass: 0.1         # m_E, kg
+  drag: 0.01                # alpha, N m s/rad
+  gravity: 9.81             # g, m/s^2
+modes:
+  count: 1
+  # The paper's printed constants (C1 = -0.7046317896, X1 = -1.9998472, ...) are those of
+  # beta_1 l = 1.875, not of the exact root 1.8751040687 of cos(b) cosh(b) = -1.
+  beta_l: [1.875]
+motion:
+  # eq. (21): q_a = pi/2 + (pi/2) sin(Omega t)
+  - {joint: q_a, offset: 1.5707963267948966, amplitude: 1.5707963267948966, waveform: sin}
+numerics:
+  method: magnus4
+  min_steps: 256            # Magnus steps per period, at least (stiff gain sets get more)
+  stiffness_theta: 12       # steps >= T * max spectral radius of P(t) / theta
+  periodic_points: 401
+  periodic_substeps: 16

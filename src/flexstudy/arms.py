@@ -1,0 +1,121 @@
+"""Arm files: read, validate and build the arm model.
+
+An arm is one YAML file (``config/arms/*.yaml``) validated against
+``flexstudy/schemas/arm.schema.json`` before anything is computed.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from pathlib import Path
+
+import yaml
+
+from .errors import ConfigError
+from .models import MODEL_KINDS
+from .modes import modal_constants
+from .motion import HarmonicLaw
+from .validation import load_schema, validate
+
+__all__ = ["load_arm", "arm_from_dict", "read_yaml", "NUMERICS_DEFAULTS"]
+
+NUMERICS_DEFAULTS = {
+    "method": "magnus4",
+    "min_steps": 256,
+    "stiffness_theta": 12.0,
+    "periodic_points": 401,
+    "periodic_substeps": 16,
+}
+_PARAM_DEFAULTS = {"gravity": 9.81, "payload_mass": 0.0}
+
+
+class YamlLoader(yaml.SafeLoader):
+    """Safe YAML loader that also reads ``7.11e10`` as a float (YAML 1.2), not a string."""
+
+
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def read_yaml(path):
+    """Read a YAML file with :class:`YamlLoader`; raise :class:`ConfigError` naming the file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read file ({exc.strerror})") from exc
+    try:
+        return yaml.load(text, Loader=YamlLoader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+
+
+def arm_from_dict(data: dict, source: str = "<dict>"):
+    """Validate an arm description and build its model.
+
+    Parameters
+    ----------
+    data : dict
+        The content of an arm file.
+    source : str
+        Where it came from, for messages.
+
+    Returns
+    -------
+    ArmModel
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source``, the key path, the expected and the actual value.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: (top level): expected a mapping; got {type(data).__name__}")
+    validate(data, load_schema("arm"), source)
+    data = copy.deepcopy(data)
+    params = {**_PARAM_DEFAULTS, **data["parameters"]}
+    modes = data.get("modes", {})
+    count = modes.get("count", 1)
+    beta_l = modes.get("beta_l")
+    if beta_l is not None and len(beta_l) != count:
+        raise ConfigError(
+            f"{source}: modes.beta_l: expected {count} value(s) (modes.count); got {len(beta_l)}"
+        )
+    cls = MODEL_KINDS[data["model"]]
+    if cls.kind == "tr_manipulator" and count != 1:
+        raise ConfigError(f"{source}: modes.count: the T-R model supports exactly 1 assumed mode; got {count}")
+    mc = modal_constants(params["length"], count, beta_l)
+    laws = [HarmonicLaw(float(m["offset"]), float(m["amplitude"]), m["waveform"]) for m in data["motion"]]
+    numerics = {**NUMERICS_DEFAULTS, **data.get("numerics", {})}
+    return cls(name=data["name"], params=params, modes=mc, laws=laws, numerics=numerics, source=source)
+
+
+def load_arm(path):
+    """Read and validate an arm file and return its model.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML arm file.
+
+    Returns
+    -------
+    ArmModel
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, not YAML, or fails validation; the message names the file and key.
+    """
+    return arm_from_dict(read_yaml(path), str(path))

@@ -1,0 +1,159 @@
+"""The interface every arm model implements."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..modes import ModalConstants
+from ..motion import HarmonicLaw
+
+__all__ = ["ArmModel"]
+
+
+@dataclass
+class ArmModel:
+    """Base class of the arm models.
+
+    An arm has ``n`` generalized coordinates :math:`q` (the actuated joints
+    first, then the elastic modal coordinates), a fundamental motion
+    :math:`q^R(t)` of the actuated joints with :math:`q_e^R = 0`, and PD gains
+    ``kp1..`` / ``kd1..`` on the actuated joints (single-link eq. 37, T-R eq. 12).
+
+    Subclasses implement :meth:`mass`, :meth:`bias`, :meth:`linear_matrices`
+    and :meth:`tip`; everything else is shared.
+
+    Attributes
+    ----------
+    name : str
+        Arm name (from the arm file).
+    params : dict
+        Physical parameters, SI units.
+    modes : ModalConstants
+        Modal constants of the flexible link.
+    laws : list of HarmonicLaw
+        One motion law per actuated joint.
+    numerics : dict
+        Floquet engine settings (``method``, ``steps``) and periodic-solver settings.
+    source : str
+        The file the arm was read from (for error messages).
+    """
+
+    name: str
+    params: dict
+    modes: ModalConstants
+    laws: list
+    numerics: dict = field(default_factory=dict)
+    source: str = "<memory>"
+    options: dict = field(default_factory=dict)
+
+    kind: ClassVar[str] = "base"
+    #: names of the actuated coordinates, for tables and messages
+    actuated_names: ClassVar[tuple] = ()
+    #: units of the actuator forces, one per actuated joint
+    force_units: ClassVar[tuple] = ()
+
+    # -- sizes ---------------------------------------------------------------
+    @property
+    def n_actuated(self) -> int:
+        return len(self.actuated_names)
+
+    @property
+    def n_modes(self) -> int:
+        return self.modes.n_modes
+
+    @property
+    def n(self) -> int:
+        """Number of generalized coordinates."""
+        return self.n_actuated + self.n_modes
+
+    @property
+    def gain_names(self) -> list:
+        """PD gain names in factor order: ``kp1.. kpA, kd1.. kdA``."""
+        a = self.n_actuated
+        return [f"kp{i + 1}" for i in range(a)] + [f"kd{i + 1}" for i in range(a)]
+
+    # -- fundamental motion --------------------------------------------------
+    def fundamental(self, t, omega: float):
+        """Return :math:`q^R, \\dot q^R, \\ddot q^R`, each of shape (nt, n), elastic entries 0."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = np.zeros((t.size, self.n))
+        qd = np.zeros_like(q)
+        qdd = np.zeros_like(q)
+        for j, law in enumerate(self.laws):
+            q[:, j], qd[:, j], qdd[:, j] = law(t, omega)
+        return q, qd, qdd
+
+    # -- gains ---------------------------------------------------------------
+    def gain_matrices(self, gains: dict):
+        """Build the batch of PD matrices :math:`K_P, K_D` (eq. 39 / T-R eq. 14).
+
+        Parameters
+        ----------
+        gains : dict
+            ``{"kp1": array_like, ...}``, every name of :attr:`gain_names`; the
+            values broadcast to one batch shape (B,).
+
+        Returns
+        -------
+        kp, kd : ndarray, shape (B, n, n)
+        """
+        names = self.gain_names
+        missing = [g for g in names if g not in gains]
+        extra = [g for g in gains if g not in names]
+        if missing or extra:
+            raise ConfigError(
+                f"arm '{self.name}': gains must be exactly {names}; "
+                f"missing {missing}, unexpected {extra}"
+            )
+        vals = np.broadcast_arrays(*[np.atleast_1d(np.asarray(gains[g], dtype=float)) for g in names])
+        vals = [v.ravel() for v in vals]
+        for g, v in zip(names, vals):
+            if not np.all(np.isfinite(v)):
+                raise ConfigError(f"arm '{self.name}': gain `{g}` must be finite; got {v.tolist()!r}")
+        b = vals[0].size
+        a = self.n_actuated
+        kp = np.zeros((b, self.n, self.n))
+        kd = np.zeros((b, self.n, self.n))
+        for j in range(a):
+            kp[:, j, j] = vals[j]
+            kd[:, j, j] = vals[a + j]
+        return kp, kd
+
+    # -- to be supplied by each model ---------------------------------------
+    def mass(self, q):  # pragma: no cover - interface
+        """Mass matrix :math:`M(q)`, shape (nt, n, n)."""
+        raise NotImplementedError
+
+    def bias(self, q, qd):  # pragma: no cover - interface
+        """Bias forces :math:`C(q,\\dot q)\\dot q + g(q) + ` drag + elastic forces, shape (nt, n)."""
+        raise NotImplementedError
+
+    def linear_matrices(self, t, omega: float):  # pragma: no cover - interface
+        """Linearized :math:`M_L, C_L, K_L` (nt, n, n) and :math:`h_L` (nt, n) about the fundamental motion."""
+        raise NotImplementedError
+
+    def tip(self, q):  # pragma: no cover - interface
+        """Tip position :math:`x_E, y_E` (m), each shape (nt,)."""
+        raise NotImplementedError
+
+    # -- shared --------------------------------------------------------------
+    def generalized_forces(self, q, qd, qdd):
+        """Forces :math:`M(q)\\ddot q + b(q, \\dot q)` the joints must supply, shape (nt, n)."""
+        return np.einsum("tij,tj->ti", self.mass(q), qdd) + self.bias(q, qd)
+
+    def actuator_forces(self, q, qd, qdd):
+        """Actuator torques/forces (the actuated rows of the equations of motion), shape (nt, A)."""
+        return self.generalized_forces(q, qd, qdd)[:, : self.n_actuated]
+
+    def rigid_actuator_forces(self, t, omega: float):
+        """Actuator forces of the fundamental (rigid) motion, :math:`q_e = 0` (single-link eq. 20)."""
+        q, qd, qdd = self.fundamental(t, omega)
+        return self.actuator_forces(q, qd, qdd)
+
+    def mode_tip_deflection(self, q):
+        """Tip deflection :math:`w_E = \\sum_i X_i(l) q_{ei}` (m), shape (nt,)."""
+        return np.asarray(q)[:, self.n_actuated :] @ self.modes.X_tip

@@ -1,0 +1,143 @@
+"""Single-link flexible manipulator (single-link paper, Section II).
+
+Coordinates :math:`q = [q_a, q_{e1}, \\dots, q_{eN}]`: the hub angle (rad,
+from the horizontal) and N modal coordinates of the clamped-free link OE.
+Equations of motion (13)-(14), derived here from Lagrange's equations with the
+kinetic energy of eq. (6) and the potential of eq. (9):
+
+.. math::
+    M_{aa} = J_1 + m_E l^2 + \\tfrac13\\rho A l^3 + m_E w_E^2 + \\rho A\\, q_e^T m\\, q_e,\\quad
+    M_{ae} = m_E l X(l) + \\rho A D,\\quad
+    M_{ee} = m_E X(l)X(l)^T + \\rho A\\, m,
+
+.. math::
+    b_a = 2(m_E w_E\\dot w_E + \\rho A q_e^T m\\dot q_e)\\dot q_a
+          + m_E g(l\\cos q_a - w_E\\sin q_a) + \\tfrac12 m_{OE} g l\\cos q_a
+          - \\mu g\\sin q_a\\, C^T q_e + \\alpha\\dot q_a,
+
+.. math::
+    b_e = -\\dot q_a^2 (m_E X(l) w_E + \\rho A\\, m q_e) + EI k^* q_e
+          + (m_E X(l) + \\mu C) g\\cos q_a.
+
+With N = 1 these are eqs. (16)-(17); the printed torque eq. (65) halves the
+Coriolis term by mistake, which this module does not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import ArmModel
+
+__all__ = ["SingleLinkArm"]
+
+
+class SingleLinkArm(ArmModel):
+    """Single-link flexible arm with a hub rotor and a tip payload.
+
+    Parameters (``params``): ``length`` l (m), ``area`` A (m^2), ``density`` rho
+    (kg/m^3), ``second_moment`` I (m^4), ``youngs_modulus`` E (Pa),
+    ``hub_inertia`` J1 (kg m^2), ``payload_mass`` m_E (kg), ``drag`` alpha
+    (N m s/rad), ``gravity`` g (m/s^2).
+    """
+
+    kind = "single_link"
+    actuated_names = ("q_a",)
+    force_units = ("N m",)
+
+    def _consts(self):
+        p = self.params
+        mu = p["density"] * p["area"]
+        l = p["length"]
+        return p, mu, l, mu * l
+
+    @property
+    def rigid_inertia(self) -> float:
+        """:math:`J_O = J_1 + m_E l^2 + \\rho A l^3/3` (eq. 19), kg m^2."""
+        p, mu, l, _ = self._consts()
+        return p["hub_inertia"] + p["payload_mass"] * l**2 + mu * l**3 / 3.0
+
+    def _blocks(self):
+        p, mu, l, _ = self._consts()
+        md = self.modes
+        me = p["payload_mass"]
+        m_ae = me * l * md.X_tip + mu * md.D
+        m_ee = me * np.outer(md.X_tip, md.X_tip) + mu * md.m
+        return m_ae, m_ee
+
+    def mass(self, q):
+        q = np.atleast_2d(q)
+        p, mu, l, _ = self._consts()
+        md = self.modes
+        qe = q[:, 1:]
+        we = qe @ md.X_tip
+        m_ae, m_ee = self._blocks()
+        M = np.empty((q.shape[0], self.n, self.n))
+        M[:, 0, 0] = self.rigid_inertia + p["payload_mass"] * we**2 + mu * np.einsum("ti,ij,tj->t", qe, md.m, qe)
+        M[:, 0, 1:] = m_ae
+        M[:, 1:, 0] = m_ae
+        M[:, 1:, 1:] = m_ee
+        return M
+
+    def bias(self, q, qd):
+        q, qd = np.atleast_2d(q), np.atleast_2d(qd)
+        p, mu, l, m_oe = self._consts()
+        md = self.modes
+        g, me, ei = p["gravity"], p["payload_mass"], p["youngs_modulus"] * p["second_moment"]
+        qa, qe, qad, qed = q[:, 0], q[:, 1:], qd[:, 0], qd[:, 1:]
+        we, wed = qe @ md.X_tip, qed @ md.X_tip
+        b = np.empty_like(q)
+        b[:, 0] = (
+            2.0 * (me * we * wed + mu * np.einsum("ti,ij,tj->t", qe, md.m, qed)) * qad
+            + me * g * (l * np.cos(qa) - we * np.sin(qa))
+            + 0.5 * m_oe * g * l * np.cos(qa)
+            - mu * g * np.sin(qa) * (qe @ md.C)
+            + p["drag"] * qad
+        )
+        gvec = me * md.X_tip + mu * md.C
+        b[:, 1:] = (
+            -(qad**2)[:, None] * (me * we[:, None] * md.X_tip + mu * qe @ md.m)
+            + ei * qe @ md.k_star
+            + g * np.cos(qa)[:, None] * gvec
+        )
+        return b
+
+    def linear_matrices(self, t, omega: float):
+        """Linearized matrices of eqs. (32)-(35), for N modes.
+
+        Returns
+        -------
+        M, C, K : ndarray, shape (nt, n, n)
+        h : ndarray, shape (nt, n)
+        """
+        p, mu, l, m_oe = self._consts()
+        md = self.modes
+        g, me, ei = p["gravity"], p["payload_mass"], p["youngs_modulus"] * p["second_moment"]
+        qR, qdR, qddR = self.fundamental(t, omega)
+        qa, qad, qadd = qR[:, 0], qdR[:, 0], qddR[:, 0]
+        nt, n = qa.size, self.n
+        m_ae, m_ee = self._blocks()
+        M = np.zeros((nt, n, n))
+        M[:, 0, 0] = self.rigid_inertia
+        M[:, 0, 1:] = m_ae
+        M[:, 1:, 0] = m_ae
+        M[:, 1:, 1:] = m_ee
+        C = np.zeros((nt, n, n))
+        C[:, 0, 0] = p["drag"]
+        gvec = me * md.X_tip + mu * md.C
+        K = np.zeros((nt, n, n))
+        K[:, 0, 0] = -(me + 0.5 * m_oe) * g * l * np.sin(qa)
+        K[:, 0, 1:] = -g * np.sin(qa)[:, None] * gvec
+        K[:, 1:, 0] = K[:, 0, 1:]
+        K[:, 1:, 1:] = ei * md.k_star - (qad**2)[:, None, None] * m_ee
+        h = np.zeros((nt, n))
+        h[:, 1:] = -g * np.cos(qa)[:, None] * gvec - qadd[:, None] * m_ae
+        return M, C, K, h
+
+    def tip(self, q):
+        """Tip position, eqs. (62)-(63)."""
+        q = np.atleast_2d(q)
+        l = self.params["length"]
+        qa = q[:, 0]
+        we = self.mode_tip_deflection(q)
+        return l * np.cos(qa) - we * np.sin(qa), l * np.sin(qa) + we * np.cos(qa)
