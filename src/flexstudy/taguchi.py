@@ -20,7 +20,6 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from pyDOE3 import get_orthogonal_array
 
 from .errors import ConfigError
 
@@ -41,6 +40,8 @@ def l9_array(n_factors: int) -> np.ndarray:
     """
     if not 1 <= n_factors <= 4:
         raise ConfigError(f"an L9 array holds 1 to 4 factors; got {n_factors}")
+    from pyDOE3 import get_orthogonal_array  # imported here: pyDOE3 pulls in scipy.stats (slow)
+
     return np.asarray(get_orthogonal_array("L9(3^4)"), dtype=int)[:, :n_factors]
 
 

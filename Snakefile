@@ -1,0 +1,19 @@
+# flexstudy: dynamic stability and inverse dynamics of flexible-link manipulators.
+# `snakemake -j2` regenerates every study of config/config.yaml under results/.
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/dynamics.smk"
+include: "workflow/rules/reports.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        all_targets(),

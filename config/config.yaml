@@ -1,0 +1,84 @@
+# flexstudy: the studies that `snakemake -j2` runs.
+# Omega cases: omega_over_pi: k means Omega = k*pi rad/s (case id "kpi").
+studies:
+  single_link:
+    arm: config/arms/single_link.yaml
+    reference: single_link_2023
+    taguchi:
+      iterations: 60
+      tolerance: 1.0e-6
+      levels:                 # Table II
+        kp1: [1.0, 5.0, 25.0]   # N m/rad
+        kd1: [0.5, 7.0, 26.0]   # N m s/rad
+    # rho_d: Table VI does not print it.  The text states rho_d = 0.3 (eq. 49, eq. 54), and the
+    # paper's gains at 2pi-6pi give |rho|max = 0.300 in our engine; at 8pi-12pi the paper's gains
+    # give |rho|max = 0.400 (also found by an independent computation), so those rows were
+    # designed with rho_d = 0.4.  results/tables/table_vi.* shows paper_rho_max for every row.
+    cases:
+      2pi: {omega_over_pi: 2, rho_d: 0.3}
+      4pi: {omega_over_pi: 4, rho_d: 0.3}
+      6pi: {omega_over_pi: 6, rho_d: 0.3}
+      8pi: {omega_over_pi: 8, rho_d: 0.4}
+      10pi: {omega_over_pi: 10, rho_d: 0.4}
+      12pi: {omega_over_pi: 12, rho_d: 0.4}
+    tables:
+      single_link_modal_constants: {kind: modal_constants, caption: "Modal constants after Table I"}
+      table_iii: {kind: first_iteration, case: 2pi, caption: "Table III: first L9 iteration at Omega = 2 pi"}
+      table_iv: {kind: levels_after_first, case: 2pi, caption: "Table IV: levels after the first iteration"}
+      table_v: {kind: snr_history, case: 2pi, caption: "Table V: best mean SNR per iteration"}
+      table_vi: {kind: gains, caption: "Table VI: designed gains per Omega"}
+    figures:
+      fig2_mean_snr: {kind: mean_snr, cases: [2pi], caption: "Fig. 2: mean SNR per level, first iteration, Omega = 2 pi"}
+      fig3_periodic: {kind: periodic, cases: [2pi, 6pi, 10pi], caption: "Fig. 3: periodic perturbations y1, y2"}
+      fig4_tip_path: {kind: tip_path, cases: [2pi, 6pi, 10pi], caption: "Fig. 4: tip path, flexible vs rigid"}
+      fig5_torque: {kind: torque, cases: [6pi, 10pi], caption: "Fig. 5: hub torque, flexible vs rigid"}
+      single_link_taguchi_convergence: {kind: convergence, cases: [2pi, 4pi, 6pi, 8pi, 10pi, 12pi]}
+
+  tr_manipulator:
+    arm: config/arms/tr_manipulator.yaml
+    reference: tr_2022
+    taguchi:
+      iterations: 60
+      tolerance: 1.0e-6
+      levels:                 # Table 3
+        kp1: [0.1, 3.0, 10.0]   # N/m
+        kp2: [0.01, 0.2, 25.0]  # N m/rad
+        kd1: [0.01, 5.0, 30.0]  # N s/m
+        kd2: [0.01, 0.1, 35.0]  # N m s/rad
+    # Eq. (32) prints a 4-entry initial state [0 0 0.25pi 0.25pi^2] for the 6-state system.
+    # Interpretation used here (configurable): the entries are the joint states
+    # [y1, y2, dy1, dy2] and the elastic state starts at rest, i.e.
+    # [y1, y2, y3, dy1, dy2, dy3] = [0, 0, 0, 0.25pi m/s, 0.25pi^2 rad/s, 0].
+    transient:
+      x0: [0.0, 0.0, 0.0, 0.7853981633974483, 2.4674011002723395, 0.0]
+      periods: 3
+      points_per_period: 200
+    cases:                    # Table 7
+      1pi: {omega_over_pi: 1, rho_d: 0.4}
+      2pi: {omega_over_pi: 2, rho_d: 0.4}
+      4pi: {omega_over_pi: 4, rho_d: 0.5, refine: {method: nelder_mead}}
+      8pi: {omega_over_pi: 8, rho_d: 0.75, refine: {method: nelder_mead}}
+      9pi: {omega_over_pi: 9, rho_d: 0.9}
+    tables:
+      tr_modal_constants: {kind: modal_constants, caption: "Modal constants, eq. (10)"}
+      table_2: {kind: uncontrolled, cases: [1pi, 2pi, 4pi, 8pi], caption: "Table 2: moduli of the uncontrolled multipliers"}
+      table_4: {kind: first_iteration, case: 1pi, alt_rho_d: 0.9, caption: "Table 4: first L9 iteration at Omega = pi"}
+      table_5: {kind: levels_after_first, case: 1pi, caption: "Table 5: levels after the first iteration"}
+      table_6: {kind: snr_history, case: 1pi, caption: "Table 6: best mean SNR per iteration"}
+      table_7: {kind: gains, caption: "Table 7: designed gains per Omega"}
+    figures:
+      fig2_tr_mean_snr: {kind: mean_snr, cases: [1pi], caption: "T-R Fig. 2: mean SNR per level, first iteration, Omega = pi"}
+      fig3_tr_transient_1pi: {kind: transient, cases: [1pi], caption: "T-R Fig. 3: transient vibration with control, Omega = pi"}
+      fig4_tr_transient_2pi: {kind: transient, cases: [2pi], caption: "T-R Fig. 4: transient vibration with control, Omega = 2 pi"}
+      fig5_tr_transient_4pi: {kind: transient, cases: [4pi], caption: "T-R Fig. 5: transient vibration with control, Omega = 4 pi"}
+      fig6_tr_transient_8pi: {kind: transient, cases: [8pi], caption: "T-R Fig. 6: transient vibration with control, Omega = 8 pi"}
+      fig7_tr_periodic_1pi: {kind: periodic, cases: [1pi], caption: "T-R Fig. 7: periodic perturbations, Omega = pi"}
+      fig8_tr_periodic_2pi: {kind: periodic, cases: [2pi], caption: "T-R Fig. 8: periodic perturbations, Omega = 2 pi"}
+      fig9_tr_periodic_4pi: {kind: periodic, cases: [4pi], caption: "T-R Fig. 9: periodic perturbations, Omega = 4 pi"}
+      fig10_tr_tip_1pi: {kind: tip_path, cases: [1pi], caption: "T-R Fig. 10: tip E, flexible vs rigid, Omega = pi"}
+      fig11_tr_tip_2pi: {kind: tip_path, cases: [2pi], caption: "T-R Fig. 11: tip E, flexible vs rigid, Omega = 2 pi"}
+      fig12_tr_tip_4pi: {kind: tip_path, cases: [4pi], caption: "T-R Fig. 12: tip E, flexible vs rigid, Omega = 4 pi"}
+      fig13_tr_forces_1pi: {kind: torque, cases: [1pi], caption: "T-R Fig. 13: F and tau, flexible vs rigid, Omega = pi"}
+      fig14_tr_forces_2pi: {kind: torque, cases: [2pi], caption: "T-R Fig. 14: F and tau, flexible vs rigid, Omega = 2 pi"}
+      fig15_tr_forces_4pi: {kind: torque, cases: [4pi], caption: "T-R Fig. 15: F and tau, flexible vs rigid, Omega = 4 pi"}
+      tr_taguchi_convergence: {kind: convergence, cases: [1pi, 2pi, 4pi, 8pi, 9pi]}

@@ -1,0 +1,105 @@
+"""Reading and writing the pipeline's tidy Parquet tables, reproducibly and atomically.
+
+Every table is written with pyarrow, without the pandas index, with fixed
+compression and a fixed row-group size, to a temporary name in the target
+folder and then renamed, so a run that is killed never leaves a truncated
+file under the final name and two runs write byte-identical files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import NumericalError
+
+__all__ = ["write_parquet", "read_parquet", "read_metadata", "write_text", "check_finite_table", "setup_logging"]
+
+
+def check_finite_table(df: pd.DataFrame, name: str, allow_null: tuple = ()) -> None:
+    """Raise :class:`NumericalError` if a numeric column holds NaN or inf (columns in ``allow_null`` may hold nulls)."""
+    for col in df.columns:
+        s = df[col]
+        if pd.api.types.is_numeric_dtype(s) and not pd.api.types.is_bool_dtype(s):
+            vals = pd.to_numeric(s, errors="coerce").astype(float)
+            bad = ~vals.map(lambda v: v == v and abs(v) != float("inf"))
+            if col in allow_null or col.startswith("paper_") or col.endswith("_paper") or col.startswith("rel_dev"):
+                bad &= s.notna()
+            if bad.any():
+                raise NumericalError(f"{name}: column `{col}` holds {int(bad.sum())} non-finite value(s)")
+
+
+def write_parquet(df: pd.DataFrame, path, metadata: dict | None = None, allow_null: tuple = ()) -> None:
+    """Write ``df`` to ``path`` deterministically and atomically.
+
+    Parameters
+    ----------
+    df : DataFrame
+        Tidy table; its index is dropped.
+    path : str or Path
+    metadata : dict, optional
+        JSON-serializable key-value pairs stored in the Parquet schema metadata
+        under ``flexstudy`` (units, diagnostics, provenance).
+    allow_null : tuple of str
+        Columns allowed to hold nulls (reference columns of the papers).
+    """
+    path = Path(path)
+    check_finite_table(df, str(path), allow_null)
+    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta.pop(b"pandas", None)
+    if metadata:
+        meta[b"flexstudy"] = json.dumps(metadata, sort_keys=True, default=float).encode()
+    table = table.replace_schema_metadata(meta)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp, compression="zstd", compression_level=3, row_group_size=1 << 20,
+                       use_dictionary=False, write_statistics=True)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_parquet(path) -> pd.DataFrame:
+    """Read a table written by :func:`write_parquet`."""
+    return pq.read_table(path).to_pandas()
+
+
+def read_metadata(path) -> dict:
+    """Return the ``flexstudy`` metadata of a Parquet file."""
+    meta = pq.read_schema(path).metadata or {}
+    raw = meta.get(b"flexstudy")
+    return json.loads(raw) if raw else {}
+
+
+def write_text(text: str, path) -> None:
+    """Write a text file atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def setup_logging(path):
+    """Send log records of flexstudy (INFO and above) to ``path``; return the ``flexstudy`` logger."""
+    import logging
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, mode="w")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    logger = logging.getLogger("flexstudy")
+    logger.handlers[:] = [handler]
+    logger.setLevel(logging.INFO)
+    logger.propagate = False
+    return logger

@@ -1,0 +1,40 @@
+"""Shared fixtures: the two arm files of the repository, loaded once per session."""
+
+from pathlib import Path
+
+import pytest
+
+import flexstudy
+from flexstudy.arms import read_yaml
+
+REPO_ROOT = Path(__file__).parents[1]
+ARMS_DIR = REPO_ROOT / "config" / "arms"
+SINGLE_LINK_FILE = ARMS_DIR / "single_link.yaml"
+TR_FILE = ARMS_DIR / "tr_manipulator.yaml"
+
+
+@pytest.fixture(scope="session")
+def single_link_arm():
+    """The single-link arm of the 2023 paper (Table I, beta_1 l = 1.875, N = 1)."""
+    return flexstudy.load_arm(SINGLE_LINK_FILE)
+
+
+@pytest.fixture(scope="session")
+def tr_arm():
+    """The T-R arm of the 2022 paper (Table 1, beta_1 l = 1.875, no payload)."""
+    return flexstudy.load_arm(TR_FILE)
+
+
+@pytest.fixture
+def single_link_data():
+    """The raw content of the single-link arm file (a fresh copy per test, to build variants).
+
+    Read with the library's YAML loader: plain ``yaml.safe_load`` reads ``7.11e10`` as a string.
+    """
+    return read_yaml(SINGLE_LINK_FILE)
+
+
+@pytest.fixture
+def tr_data():
+    """The raw content of the T-R arm file (a fresh copy per test)."""
+    return read_yaml(TR_FILE)

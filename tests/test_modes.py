@@ -1,0 +1,152 @@
+"""Clamped-free assumed modes and their modal constants (flexstudy.modes)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from flexstudy import ConfigError
+from flexstudy.modes import clamped_free_roots, modal_constants, mode_shape
+
+# The papers' printed constants, all computed with beta_1 l = 1.875 (not the exact root).
+SINGLE_LINK_PAPER = {  # single-link paper, below Table I (l = 0.9 m); X1 printed as -1.9998472 in the text
+    "C1": -0.7046317896,
+    "D1": -0.4607100845,
+    "m11": 0.8998501520,
+    "k11": 16.95515100,
+    "X1": -1.9998472,
+}
+TR_PAPER = {  # T-R paper, eq. (10) (l2 = 0.3 m)
+    "C1": -0.2348772632,
+    "D1": -0.0511900094,
+    "m11": 0.2999500508,
+    "k11": 457.7890772,
+    "X1": -1.999847202,
+}
+
+#: first roots of cos(b) cosh(b) = -1 (to double precision)
+EXACT_ROOTS = [1.8751040687119611, 4.6940911329741745, 7.8547574382376126, 10.995540734875467]
+
+
+def _ours(mc):
+    return {
+        "C1": mc.C[0],
+        "D1": mc.D[0],
+        "m11": mc.m[0, 0],
+        "k11": mc.k_star[0, 0],
+        "X1": mc.X_tip[0],
+    }
+
+
+def _unit_in_9th_digit(value):
+    """One unit in the 9th significant digit of ``value``."""
+    return 10.0 ** (math.floor(math.log10(abs(value))) - 8)
+
+
+@pytest.mark.parametrize(
+    "length, paper",
+    [(0.9, SINGLE_LINK_PAPER), (0.3, TR_PAPER)],
+    ids=["single_link", "tr"],
+)
+@pytest.mark.parametrize("name", ["C1", "D1", "m11", "k11", "X1"])
+def test_printed_modal_constants(length, paper, name):
+    # Agreement to 9 significant digits.  The papers print 8 to 10 digits that are
+    # neither all correctly rounded nor all truncated (m11 = 0.8998501520 against our
+    # 0.89985015250, a 5.0e-10 difference), so "equal after rounding to 9 digits" would
+    # fail on a digit boundary although the values agree to 5.6e-10 relative.  The honest
+    # criterion is a distance of at most 0.6 units in the 9th significant digit of the
+    # printed value (largest observed: 0.50 units, m11; a 1e-9 relative error would be
+    # about 1 unit).  The Gauss quadrature (200 nodes) is exact to ~1e-15 here, so this
+    # measures the papers' rounding, not ours.
+    ours = _ours(modal_constants(length, 1, [1.875]))[name]
+    printed = paper[name]
+    assert abs(ours - printed) <= 0.6 * _unit_in_9th_digit(printed)
+
+
+def test_clamped_free_roots_exact():
+    roots = clamped_free_roots(4)
+    np.testing.assert_allclose(roots, EXACT_ROOTS, rtol=4e-16, atol=0)
+    # they are roots: |d/db (cos b + 1/cosh b)| ~ 1, so the residual is a few ulps of b
+    resid = np.abs(np.cos(roots) + 1.0 / np.cosh(roots))
+    assert np.all(resid <= 4 * np.spacing(roots))
+
+
+def test_clamped_free_roots_are_prefixes():
+    np.testing.assert_array_equal(clamped_free_roots(2), clamped_free_roots(4)[:2])
+
+
+@pytest.mark.parametrize("n", [0, -1, 1.5])
+def test_clamped_free_roots_bad_count(n):
+    with pytest.raises(ConfigError):
+        clamped_free_roots(n)
+
+
+@pytest.mark.parametrize("length", [0.3, 0.9, 2.0])
+def test_orthogonality_with_exact_roots(length):
+    # With the exact roots the modes are orthogonal: m_ij = l delta_ij and
+    # k*_ij = (beta_i l)^4 / l^3 delta_ij.  The 200-node Gauss rule integrates the
+    # products to ~1e-13 relative (cosh cancellation grows with the mode number).
+    n = 4
+    mc = modal_constants(length, n)
+    np.testing.assert_allclose(mc.beta_l, EXACT_ROOTS, rtol=4e-16)
+    np.testing.assert_allclose(mc.m, length * np.eye(n), rtol=0, atol=1e-11 * length)
+    k_exact = np.diag(mc.beta_l**4 / length**3)
+    np.testing.assert_allclose(mc.k_star, k_exact, rtol=0, atol=1e-11 * k_exact.max())
+    assert mc.n_modes == n and mc.length == length
+
+
+@pytest.mark.parametrize("i", range(4))
+def test_mode_shape_boundary_conditions(i):
+    # clamped at 0 (X = X' = 0), free at l (X'' = 0) and, for this normalization, X(l) = 2 (-1)^(i+1)
+    length = 1.3
+    b = EXACT_ROOTS[i]
+    beta = b / length
+    assert mode_shape(0.0, b, length) == pytest.approx(0.0, abs=1e-15)
+    assert mode_shape(0.0, b, length, 1) == pytest.approx(0.0, abs=1e-15 * beta)
+    assert mode_shape(length, b, length, 2) == pytest.approx(0.0, abs=1e-10 * beta**2)
+    assert mode_shape(length, b, length) == pytest.approx(2.0 * (-1) ** (i + 1), rel=1e-10)
+
+
+def test_mode_shape_derivatives_match_finite_differences():
+    length, b = 0.9, 1.875
+    x = np.linspace(0.05, 0.85, 9)
+    h = 1e-5
+    d1 = (mode_shape(x + h, b, length) - mode_shape(x - h, b, length)) / (2 * h)
+    d2 = (mode_shape(x + h, b, length, 1) - mode_shape(x - h, b, length, 1)) / (2 * h)
+    np.testing.assert_allclose(mode_shape(x, b, length, 1), d1, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(mode_shape(x, b, length, 2), d2, rtol=1e-8, atol=1e-9)
+
+
+def test_mode_shape_bad_derivative():
+    with pytest.raises(ConfigError):
+        mode_shape(0.1, 1.875, 0.9, derivative=3)
+
+
+@pytest.mark.parametrize("length", [0.0, -0.5, float("nan"), float("inf")])
+def test_invalid_length(length):
+    with pytest.raises(ConfigError, match="length"):
+        modal_constants(length, 1, [1.875])
+
+
+@pytest.mark.parametrize(
+    "n_modes, beta_l",
+    [
+        (1, [1.875, 4.694]),  # wrong count
+        (2, [1.875]),  # wrong count
+        (1, [0.0]),  # not positive
+        (1, [-1.875]),
+        (1, [float("nan")]),
+        (2, [1.875, float("inf")]),
+    ],
+)
+def test_invalid_beta_l(n_modes, beta_l):
+    with pytest.raises(ConfigError, match="beta_l"):
+        modal_constants(0.9, n_modes, beta_l)
+
+
+def test_weighted_slope_products_unit_weight_symmetric():
+    # int X_i' X_j' dx is symmetric positive definite
+    mc = modal_constants(0.9, 3)
+    s = mc.weighted_slope_products(lambda x: np.ones_like(x))
+    np.testing.assert_allclose(s, s.T, rtol=1e-14, atol=0)
+    assert np.all(np.linalg.eigvalsh(s) > 0)
