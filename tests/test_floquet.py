@@ -1,0 +1,537 @@
+"""The Floquet engine (flexstudy.floquet, flexstudy.expm) and the arms' multipliers.
+
+Tolerances: the Magnus integrators are of order 4 / 6 and exact for constant
+systems; the Liouville check compares two independent computations of
+log det Phi(T) (sum of step log-determinants, quadrature of tr P) and is limited
+by round-off in log det, i.e. ~1e-15 relative to |int tr P|.
+"""
+
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.integrate import solve_ivp
+
+import flexstudy
+from flexstudy import NumericalError
+from flexstudy.expm import expm_stack
+from flexstudy.floquet import (
+    FunctionSystem,
+    magnus_propagators,
+    monodromy,
+    required_steps,
+    solve_floquet,
+    tree_product,
+)
+from flexstudy.linsys import closed_loop
+from flexstudy.taguchi import l9_array
+
+TWO_PI = 2.0 * np.pi
+
+
+def assert_liouville(res, atol=1e-9, rel=1e-13):
+    """Liouville's formula: det Phi(T) = exp(int_0^T tr P dt).
+
+    ``liouville_residual`` = |exp(log det Phi - int tr P) - 1| ~ |log det Phi - int tr P|.
+    Both terms carry round-off of a few ulps of |int tr P|; for the stiff T-R trials
+    |int tr P| = 5.65e5 (an ulp is 1.2e-10, and 47232 step log-determinants are summed),
+    so an absolute 1e-9 is below what double precision can certify there.  The bound is
+    therefore 1e-9 + 1e-13 |int tr P| (1e-13 ~ 450 eps; observed <= 8e-15 relative).
+    """
+    bound = atol + rel * np.abs(res.trace_integral)
+    assert np.all(np.isfinite(res.liouville_residual))
+    assert np.all(res.liouville_residual < bound), (res.liouville_residual, bound)
+
+
+def _const_system(A):
+    return lambda t: np.broadcast_to(A, (len(t),) + A.shape)
+
+
+# ---------------------------------------------------------------- (a) constant coefficients
+@pytest.mark.parametrize("method", ["magnus4", "magnus6"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_constant_system_is_exact(method, seed):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(4, 4))
+    T = 1.3
+    expected = scipy.linalg.expm(A * T)
+    res = solve_floquet(FunctionSystem(_const_system(A), T), min_steps=64, method=method)
+    # a constant system is integrated exactly; only round-off in 64 products remains
+    np.testing.assert_allclose(res.monodromy[0], expected, rtol=0, atol=1e-13 * np.abs(expected).max())
+    assert res.rho_max[0] == pytest.approx(np.abs(np.linalg.eigvals(expected)).max(), rel=1e-12)
+    assert res.trace_integral[0] == pytest.approx(np.trace(A) * T, rel=1e-13, abs=1e-13)
+    assert_liouville(res)
+
+
+def test_constant_system_monodromy_single_and_batch():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 3, 3))  # batch of 3 systems
+    T = 0.7
+    res = monodromy(lambda t: np.broadcast_to(A, (len(t),) + A.shape), T, 8)
+    assert res.monodromy.shape == (3, 3, 3)
+    for b in range(3):
+        expected = scipy.linalg.expm(A[b] * T)
+        np.testing.assert_allclose(res.monodromy[b], expected, rtol=0, atol=1e-13 * np.abs(expected).max())
+    # a single (nt, m, m) system gives a batch of one
+    single = monodromy(_const_system(A[0]), T, 8)
+    assert single.monodromy.shape == (1, 3, 3)
+    np.testing.assert_allclose(single.monodromy[0], res.monodromy[0], rtol=1e-14, atol=1e-15)
+    # multipliers sorted by decreasing modulus
+    assert np.all(np.diff(np.abs(res.multipliers), axis=-1) <= 0)
+    np.testing.assert_array_equal(res.rho_max, np.abs(res.multipliers[:, 0]))
+
+
+# ---------------------------------------------------------------- (b) damped Mathieu equation
+def mathieu(a, q, c):
+    """x'' + c x' + (a + 2 q cos 2t) x = 0 as a first-order system, period pi."""
+
+    def P(t):
+        t = np.asarray(t)
+        out = np.zeros((t.size, 2, 2))
+        out[:, 0, 1] = 1.0
+        out[:, 1, 0] = -(a + 2.0 * q * np.cos(2.0 * t))
+        out[:, 1, 1] = -c
+        return out
+
+    return P
+
+
+def _reference_monodromy(P, T, m):
+    """Phi(T) by DOP853 (rtol 1e-12) on the m^2 columns."""
+
+    def rhs(t, x):
+        return (P(np.array([t]))[0] @ x.reshape(m, m)).ravel()
+
+    sol = solve_ivp(rhs, (0.0, T), np.eye(m).ravel(), method="DOP853", rtol=1e-12, atol=1e-14)
+    assert sol.success
+    return sol.y[:, -1].reshape(m, m)
+
+
+def _match(ours, ref):
+    """Largest distance from each reference multiplier to its nearest one of ours."""
+    return max(np.abs(ours - r).min() for r in ref)
+
+
+MATHIEU_CASES = [
+    (1.0, 0.3, 0.1),  # near the first resonance tongue, complex multipliers
+    (1.0, 0.6, 0.1),  # inside the tongue: real multipliers, unstable
+    (2.5, 1.0, 0.2),
+    (0.5, 0.5, 0.05),
+]
+
+
+@pytest.mark.parametrize("method", ["magnus4", "magnus6"])
+@pytest.mark.parametrize("a, q, c", MATHIEU_CASES)
+def test_damped_mathieu(a, q, c, method):
+    P = mathieu(a, q, c)
+    T = np.pi
+    res = solve_floquet(FunctionSystem(P, T), min_steps=256, method=method)
+    # Liouville: tr P = -c, so det Phi = exp(-c T) exactly
+    assert np.linalg.det(res.monodromy[0]) == pytest.approx(np.exp(-c * T), rel=1e-12)
+    assert res.log_det[0] == pytest.approx(-c * T, rel=1e-12)
+    assert res.trace_integral[0] == pytest.approx(-c * T, rel=1e-13)
+    assert res.liouville_residual[0] < 1e-9
+    # multipliers against an independent tight explicit integration
+    # (magnus4 with 256 steps: observed error <= 4.2e-9; magnus6: <= 2e-12)
+    ref = np.linalg.eigvals(_reference_monodromy(P, T, 2))
+    assert _match(res.multipliers[0], ref) < 1e-8
+    assert res.rho_max[0] == pytest.approx(np.abs(ref).max(), abs=1e-8)
+
+
+# ---------------------------------------------------------------- (c) known exponents 0 and -24
+def _P_known(t):
+    # x = [u, u']: u'' + (24 + 10 sin t) u' + 10 cos t u = 0 has the solution u = 1 ... no:
+    # A = [[0, 1], [-10 cos t, -24 - 10 sin t]] has characteristic exponents 0 and -24
+    t = np.asarray(t)
+    out = np.zeros((t.size, 2, 2))
+    out[:, 0, 1] = 1.0
+    out[:, 1, 0] = -10.0 * np.cos(t)
+    out[:, 1, 1] = -24.0 - 10.0 * np.sin(t)
+    return out
+
+
+@pytest.mark.parametrize("method, min_steps", [("magnus4", 2048), ("magnus6", 256)])
+def test_known_exponents(method, min_steps):
+    # Exponents 0 and -24 over T = 2 pi: multipliers 1 and exp(-48 pi) = 3.2e-66.  The small
+    # multiplier is below round-off relative to the large one (eigvals gives ~1e-18), so it is
+    # checked through the determinant instead: log det Phi = -48 pi.
+    res = solve_floquet(FunctionSystem(_P_known, TWO_PI), min_steps=min_steps, method=method)
+    assert abs(res.rho_max[0] - 1.0) < 1e-9
+    assert res.log_det[0] == pytest.approx(-48.0 * np.pi, rel=1e-13)
+    assert res.trace_integral[0] == pytest.approx(-48.0 * np.pi, rel=1e-13)
+    assert abs(res.multipliers[0, 1]) < 1e-12
+    assert_liouville(res)
+
+
+# ---------------------------------------------------------------- (d) order of convergence
+def _P_smooth(t):
+    """A smooth, non-stiff 2 pi-periodic 3x3 system."""
+    t = np.asarray(t)
+    out = np.zeros((t.size, 3, 3))
+    out[:, 0, 0] = 0.1 * np.sin(t)
+    out[:, 0, 1] = 1.0
+    out[:, 1, 2] = 1.0
+    out[:, 2, 0] = -1.0 - 0.5 * np.cos(t)
+    out[:, 2, 1] = -2.0 + 0.3 * np.sin(2.0 * t)
+    out[:, 2, 2] = -0.5 - 0.2 * np.cos(t) ** 2
+    return out
+
+
+@pytest.fixture(scope="module")
+def smooth_reference():
+    return monodromy(_P_smooth, TWO_PI, 4096, "magnus6").monodromy[0]
+
+
+@pytest.mark.parametrize("method, order", [("magnus4", 4), ("magnus6", 6)])
+def test_convergence_order(method, order, smooth_reference):
+    # error ratio per step doubling should be 2^order (16x, 64x); observed orders
+    # 3.97-3.99 and 5.99-6.00 on 16 -> 32 -> 64 steps
+    errs = np.array(
+        [np.abs(monodromy(_P_smooth, TWO_PI, n, method).monodromy[0] - smooth_reference).max() for n in (16, 32, 64)]
+    )
+    observed = np.log2(errs[:-1] / errs[1:])
+    assert np.all(np.abs(observed - order) < 0.3), observed
+
+
+# ---------------------------------------------------------------- (e) expm_stack, tree_product
+def _random_stack(rng, m, norms):
+    """Random m x m matrices with given 1-norms, shifted so the spectral abscissa is 0
+    (exp(A) stays finite and O(1) to O(20) even for ||A|| = 1e3)."""
+    A = rng.normal(size=(len(norms), m, m))
+    A -= np.linalg.eigvals(A).real.max(axis=-1)[:, None, None] * np.eye(m)
+    A *= (np.asarray(norms) / np.abs(A).sum(axis=-2).max(axis=-1))[:, None, None]
+    return A
+
+
+def _expm_extended(a):
+    """exp(a) by scaled Taylor series and squaring in extended precision (np.longdouble)."""
+    a = np.asarray(a, dtype=np.longdouble)
+    nrm = float(np.abs(a).sum(axis=-2).max())
+    s = max(0, int(np.ceil(np.log2(nrm / 0.01)))) if nrm > 0 else 0
+    b = a / np.longdouble(2) ** s
+    e = np.eye(a.shape[-1], dtype=np.longdouble)
+    term = e.copy()
+    for k in range(1, 30):
+        term = term @ b / np.longdouble(k)
+        e = e + term
+    for _ in range(s):
+        e = e @ e
+    return e
+
+
+NORMS = np.logspace(-6, 3, 19)  # 1e-6 ... 1e3, half a decade apart, in ONE stack (per-matrix scaling)
+
+
+def _rel_err(E, R):
+    R = np.asarray(R, dtype=np.longdouble)
+    num = np.abs(np.asarray(E, dtype=np.longdouble) - R).sum(axis=-2).max(axis=-1)
+    return (num / np.abs(R).sum(axis=-2).max(axis=-1)).astype(float)
+
+
+@pytest.mark.parametrize("m", [2, 4, 6])
+def test_expm_stack_vs_scipy(m):
+    # Against scipy.linalg.expm the normwise relative difference is < 1e-12 up to
+    # ||A|| ~ 1e2.  At ||A|| = 1e3 scipy's own error (measured against the extended
+    # precision reference below) reaches 4e-12 for 2x2 matrices while ours stays
+    # below 5e-13, so there the bound is the sum of both methods' error, 1e-11.
+    rng = np.random.default_rng(10 + m)
+    A = _random_stack(rng, m, NORMS)
+    E = expm_stack(A)
+    R = scipy.linalg.expm(A)
+    err = _rel_err(E, R)
+    bound = np.where(NORMS <= 1e2, 1e-12, 1e-11)
+    assert np.all(err < bound), err
+
+
+@pytest.mark.skipif(np.finfo(np.longdouble).eps > 1e-18, reason="np.longdouble is not extended precision here")
+@pytest.mark.parametrize("m", [2, 4, 6])
+def test_expm_stack_vs_extended_precision(m):
+    # The engine's own promise (Higham's Pade 13): relative error ~ unit round-off times
+    # the conditioning, < 1e-12 normwise over 1e-6 <= ||A|| <= 1e3 (observed <= 5e-13).
+    rng = np.random.default_rng(20 + m)
+    A = _random_stack(rng, m, NORMS)
+    E = expm_stack(A)
+    R = np.array([_expm_extended(a) for a in A])
+    err = _rel_err(E, R)
+    assert np.all(err < 1e-12), err
+    # tiny norms: essentially exact (I + A)
+    assert np.all(err[NORMS < 1e-2] < 1e-15)
+
+
+def test_expm_stack_shapes_zero_and_complex():
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(2, 3, 4, 4))
+    E = expm_stack(A)
+    assert E.shape == A.shape
+    np.testing.assert_allclose(E[1, 2], scipy.linalg.expm(A[1, 2]), rtol=1e-13, atol=1e-14)
+    np.testing.assert_array_equal(expm_stack(np.zeros((3, 2, 2))), np.broadcast_to(np.eye(2), (3, 2, 2)))
+    Z = rng.normal(size=(5, 3, 3)) + 1j * rng.normal(size=(5, 3, 3))
+    np.testing.assert_allclose(expm_stack(Z), scipy.linalg.expm(Z), rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("N", [1, 2, 3, 5, 8, 13, 64, 100])
+def test_tree_product_vs_sequential(N):
+    rng = np.random.default_rng(N)
+    E = np.eye(3) + 0.3 * rng.normal(size=(N, 2, 3, 3))  # with a batch axis
+    seq = E[0].copy()
+    for k in range(1, N):
+        seq = E[k] @ seq  # E_{N-1} ... E_1 E_0
+    tree = tree_product(E.copy())
+    scale = np.abs(seq).max()
+    np.testing.assert_allclose(tree, seq, rtol=0, atol=1e-13 * scale * N)
+
+
+def test_tree_product_order_matters():
+    # non-commuting factors: the product must be E1 @ E0, not E0 @ E1
+    E0 = np.array([[1.0, 1.0], [0.0, 1.0]])
+    E1 = np.array([[1.0, 0.0], [1.0, 1.0]])
+    np.testing.assert_array_equal(tree_product(np.stack([E0, E1])), E1 @ E0)
+
+
+# ---------------------------------------------------------------- engine plumbing
+def test_magnus_propagators_bad_arguments():
+    with pytest.raises(flexstudy.ConfigError, match="method"):
+        magnus_propagators(_P_smooth, 0.0, 1.0, 8, "rk4")
+    for steps in (0, -3, 2.5):
+        with pytest.raises(flexstudy.ConfigError, match="steps"):
+            magnus_propagators(_P_smooth, 0.0, 1.0, steps)
+
+
+def test_required_steps_rule(single_link_arm):
+    sys = closed_loop(single_link_arm, TWO_PI, {"kp1": [1.0, 25.0, 25.0], "kd1": [0.5, 26.0, 300.0]})
+    steps = required_steps(sys, 256, 12.0)
+    assert steps.dtype.kind == "i"
+    assert np.all(steps % 64 == 0) and np.all(steps >= 256)
+    t = (np.arange(512) + 0.5) * sys.period / 512
+    rad = np.abs(np.linalg.eigvals(sys.P(t))).max(axis=(0, 2))
+    # h * rho(P) <= theta on the sampling grid (up to the sampling, checked on a finer grid: 1%)
+    assert np.all(sys.period / steps * rad <= 12.0 * 1.01)
+    assert steps[2] > steps[1]  # stiffer gain set, more steps
+
+
+def test_solve_floquet_groups_reassemble_in_batch_order(single_link_arm):
+    gains = {"kp1": [25.0, 1.0, 5.0], "kd1": [300.0, 0.5, 7.0]}  # the first one needs many more steps
+    res = flexstudy.floquet(single_link_arm, TWO_PI, gains)
+    assert len(np.unique(res.steps_used)) == 2
+    assert res.steps == res.steps_used.max()
+    for b in range(3):
+        one = flexstudy.floquet(single_link_arm, TWO_PI, {k: [v[b]] for k, v in gains.items()})
+        assert one.steps_used[0] == res.steps_used[b]
+        np.testing.assert_allclose(res.monodromy[b], one.monodromy[0], rtol=1e-12, atol=1e-14)
+        assert res.rho_max[b] == pytest.approx(one.rho_max[0], rel=1e-12)
+    np.testing.assert_array_equal(flexstudy.rho_max(single_link_arm, TWO_PI, gains), res.rho_max)
+    np.testing.assert_array_equal(flexstudy.multipliers(single_link_arm, TWO_PI, gains), res.multipliers)
+
+
+def test_function_system_subset():
+    A = np.stack([np.eye(2) * k for k in range(4)])
+    sys = FunctionSystem(lambda t: np.broadcast_to(A, (len(t),) + A.shape), 1.0)
+    assert sys.batch == 4
+    sub = sys.subset([3, 1])
+    assert sub.batch == 2
+    t = np.array([0.0, 0.5])
+    np.testing.assert_array_equal(sub.P(t)[0], A[[3, 1]])
+    np.testing.assert_array_equal(sub.trace(t)[1], [6.0, 2.0])
+    np.testing.assert_array_equal(sub.subset([1]).P(t)[0, 0], A[1])
+
+
+# ---------------------------------------------------------------- (f) non-finite P
+def _P_nan(t):
+    out = _P_known(t)
+    out[len(t) // 2, 1, 1] = np.nan
+    return out
+
+
+def _P_inf(t):
+    out = _P_known(t)
+    out[len(t) // 2, 1, 1] = np.inf
+    return out
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("P", [_P_nan, _P_inf], ids=["nan", "inf"])
+def test_non_finite_P_raises_numerical_error(P):
+    # numpy warns (invalid value in cast / matmul) on the way; those warnings are
+    # ignored here, see test_non_finite_P_under_warnings_as_errors for the strict case
+    with pytest.raises(NumericalError, match="case Omega=7 XYZ"):
+        monodromy(P, TWO_PI, 16, context="case Omega=7 XYZ")
+    with pytest.raises(NumericalError, match="case Omega=7 XYZ"):
+        solve_floquet(FunctionSystem(P, TWO_PI), steps=16, context="case Omega=7 XYZ")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="library bug: expm_stack (.astype(int) of NaN scaling exponents, matmul on NaN/inf) and "
+    "floquet._comm/tree_product emit RuntimeWarnings before the finiteness check, so under "
+    "filterwarnings=error (this project's pytest setting) a RuntimeWarning escapes instead of NumericalError",
+)
+def test_non_finite_P_under_warnings_as_errors():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(NumericalError, match="XYZ"):
+            monodromy(_P_nan, TWO_PI, 16, context="XYZ")
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.xfail(
+    strict=True,
+    reason="library bug: solve_floquet with automatic steps calls required_steps -> np.linalg.eigvals on "
+    "the non-finite P and raises numpy.linalg.LinAlgError, not NumericalError",
+)
+def test_non_finite_P_automatic_steps():
+    with pytest.raises(NumericalError, match="XYZ"):
+        solve_floquet(FunctionSystem(_P_nan, TWO_PI), context="XYZ")
+
+
+# ---------------------------------------------------------------- (g) single-link, Table III
+SL_KP = np.array([1.0, 5.0, 25.0])  # Table II
+SL_KD = np.array([0.5, 7.0, 26.0])
+TABLE_III_RHO = np.array([4.0561, 1.2233, 1.0570, 0.4767, 0.6879, 0.9062, 0.4802, 0.0181, 0.4158])
+
+
+def _sl_table_ii_gains():
+    # the L9 array restricted to 2 columns is the full 3x3 factorial in row order (1,1), (1,2), ...
+    kp = np.repeat(SL_KP, 3)
+    kd = np.tile(SL_KD, 3)
+    return {"kp1": kp, "kd1": kd}
+
+
+@pytest.fixture(scope="module")
+def sl_table_iii(single_link_arm):
+    gains = _sl_table_ii_gains()
+    return (
+        flexstudy.floquet(single_link_arm, TWO_PI, gains),
+        flexstudy.floquet(single_link_arm, TWO_PI, gains, steps=8192),
+    )
+
+
+def test_single_link_table_iii_converged(sl_table_iii):
+    res, ref = sl_table_iii
+    # Default engine (256 steps for every trial) against the same engine with 8192 steps
+    # (32x finer, error ~1e6x smaller).  The bound is 1e-8 relative to max(1, |rho|max):
+    # the unstable trial 1 (|rho|max = 4.07) has an absolute error of 1.03e-8
+    # (2.5e-9 relative); all others are <= 5e-10.
+    assert np.all(np.abs(res.rho_max - ref.rho_max) <= 1e-8 * np.maximum(1.0, ref.rho_max))
+    assert_liouville(res)
+    assert_liouville(ref)
+    assert np.all(res.liouville_residual < 1e-9)
+
+
+def test_single_link_table_iii_paper(sl_table_iii):
+    res, _ = sl_table_iii
+    # the paper's Table III to 1.5% (observed: at most 0.37%, trial 1)
+    np.testing.assert_allclose(res.rho_max, TABLE_III_RHO, rtol=0.015)
+
+
+def test_l9_two_columns_is_full_factorial():
+    d = l9_array(2)
+    g = _sl_table_ii_gains()
+    np.testing.assert_array_equal(SL_KP[d[:, 0]], g["kp1"])
+    np.testing.assert_array_equal(SL_KD[d[:, 1]], g["kd1"])
+
+
+# ---------------------------------------------------------------- (h) T-R arm, Table 4
+TR_LEVELS = {  # T-R paper, Table 3
+    "kp1": [0.1, 3.0, 10.0],
+    "kp2": [0.01, 0.2, 25.0],
+    "kd1": [0.01, 5.0, 30.0],
+    "kd2": [0.01, 0.1, 35.0],
+}
+TABLE_4_RHO = np.array([0.9797, 0.9607, 0.9934, 0.9995, 0.8180, 0.9798, 0.8405, 0.9887, 0.9473])
+
+
+def _tr_table_3_gains(arm):
+    d = l9_array(4)
+    assert list(TR_LEVELS) == arm.gain_names
+    return {k: np.array(v)[d[:, i]] for i, (k, v) in enumerate(TR_LEVELS.items())}
+
+
+@pytest.fixture(scope="module")
+def tr_table_4(tr_arm):
+    return flexstudy.floquet(tr_arm, np.pi, _tr_table_3_gains(tr_arm))
+
+
+def test_tr_table_4_paper(tr_table_4):
+    rho = tr_table_4.rho_max
+    agree = [0, 1, 2, 3, 4, 5, 7]  # trials 1-6 and 8: within 0.5% (observed <= 0.008%)
+    np.testing.assert_allclose(rho[agree], TABLE_4_RHO[agree], rtol=0.005)
+    # Known discrepancy: trials 7 and 9 (kp1 = 10) give 0.8288 and 0.8934 here against the
+    # printed 0.8405 and 0.9473 (-1.4% and -5.7%); the converged reference below confirms
+    # our values, so the printed ones are not reproduced by the paper's own model.
+    for j, ours in ((6, 0.82876), (8, 0.89339)):
+        assert abs(rho[j] / TABLE_4_RHO[j] - 1.0) > 0.01
+        assert rho[j] == pytest.approx(ours, abs=1e-4)
+
+
+def test_tr_table_4_liouville(tr_table_4):
+    assert_liouville(tr_table_4)
+    # the stiff trials (kd2 = 35 or kd1 = 30 with kd2 = 35) get far more than min_steps
+    assert set(np.unique(tr_table_4.steps_used)) >= {1024}
+    assert tr_table_4.steps_used.max() > 40 * 1024
+
+
+@pytest.mark.slow
+def test_tr_table_4_converged(tr_arm, tr_table_4):
+    # Reference: the same engine with 4x the steps each trial used (error ~256x smaller);
+    # observed |default - reference| <= 3e-11.  (About 8 s.)
+    gains = _tr_table_3_gains(tr_arm)
+    for n in np.unique(tr_table_4.steps_used):
+        idx = np.where(tr_table_4.steps_used == n)[0]
+        ref = flexstudy.floquet(tr_arm, np.pi, {k: v[idx] for k, v in gains.items()}, steps=4 * int(n))
+        np.testing.assert_allclose(tr_table_4.rho_max[idx], ref.rho_max, rtol=0, atol=1e-8)
+        assert_liouville(ref)
+
+
+# ---------------------------------------------------------------- (i) independent stiff check
+def test_stiff_trial_against_radau(single_link_arm):
+    # Table III trial 9 (kp1 = 25, kd1 = 26): Phi(T) by scipy's implicit Radau IIA
+    # integrating the 2n columns, |rho|max to 1e-6 (observed 4e-11)
+    gains = {"kp1": [25.0], "kd1": [26.0]}
+    sys = closed_loop(single_link_arm, TWO_PI, gains)
+    m = 2 * single_link_arm.n
+
+    def rhs(t, x):
+        return (sys.P(np.array([t]))[0, 0] @ x.reshape(m, m)).ravel()
+
+    def jac(t, x):
+        return np.kron(sys.P(np.array([t]))[0, 0], np.eye(m))
+
+    sol = solve_ivp(rhs, (0.0, sys.period), np.eye(m).ravel(), method="Radau", rtol=1e-10, atol=1e-12, jac=jac)
+    assert sol.success
+    rho_ref = np.abs(np.linalg.eigvals(sol.y[:, -1].reshape(m, m))).max()
+    res = flexstudy.floquet(single_link_arm, TWO_PI, gains)
+    assert res.rho_max[0] == pytest.approx(rho_ref, abs=1e-6)
+
+
+# ---------------------------------------------------------------- (j) the papers' optimal gains
+@pytest.mark.parametrize(
+    "omega, gains",
+    [
+        (np.pi, (9.0838, 0.1057, 20.478, 0.0026)),  # T-R Table 7
+        (TWO_PI, (14.8229, 0.1296, 17.5, 0.065)),
+    ],
+    ids=["pi", "2pi"],
+)
+def test_tr_table_7_gains(tr_arm, omega, gains):
+    res = flexstudy.floquet(tr_arm, omega, dict(zip(tr_arm.gain_names, ([g] for g in gains))))
+    assert res.rho_max[0] == pytest.approx(0.400, abs=0.002)
+    assert_liouville(res)
+
+
+def test_single_link_optimal_gains(single_link_arm):
+    # eq. (53): kp1 = 37.1617, kd1 = 29.241 at Omega = 2 pi -> rho_1 = 0.3
+    res = flexstudy.floquet(single_link_arm, TWO_PI, {"kp1": [37.1617], "kd1": [29.241]})
+    assert res.rho_max[0] == pytest.approx(0.300, abs=0.002)
+    assert_liouville(res)
+
+
+def test_floquet_result_for_evaluate_protocol(single_link_arm):
+    # run_taguchi needs rho_max, liouville_residual and steps_used of length B
+    res = flexstudy.floquet(single_link_arm, TWO_PI, _sl_table_ii_gains())
+    for name in ("rho_max", "liouville_residual", "steps_used", "log_det", "trace_integral"):
+        assert getattr(res, name).shape == (9,)
+    assert res.multipliers.shape == (9, 2 * single_link_arm.n)
+    assert res.period == pytest.approx(1.0)
+    assert isinstance(SimpleNamespace(**vars(res)).rho_max, np.ndarray)
