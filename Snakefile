@@ -11,9 +11,15 @@ configfile: "config/config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/dynamics.smk"
 include: "workflow/rules/reports.smk"
+include: "workflow/rules/maps.smk"
+include: "workflow/rules/verification.smk"
+include: "workflow/rules/fidelity.smk"
 
 
 rule all:
     default_target: True
     input:
         all_targets(),
+        maps_targets(),
+        verification_targets(),
+        fidelity_targets(),

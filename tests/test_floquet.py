@@ -7,8 +7,6 @@ by round-off in log det, i.e. ~1e-15 relative to |int tr P|.
 """
 
 import warnings
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 import scipy.linalg
@@ -115,10 +113,10 @@ def _match(ours, ref):
 
 
 MATHIEU_CASES = [
-    (1.0, 0.3, 0.1),  # near the first resonance tongue, complex multipliers
-    (1.0, 0.6, 0.1),  # inside the tongue: real multipliers, unstable
-    (2.5, 1.0, 0.2),
-    (0.5, 0.5, 0.05),
+    (1.0, 0.3, 0.1),  # first resonance tongue: real negative multipliers, unstable (|rho| 1.36)
+    (1.0, 0.6, 0.1),  # deeper in the tongue (|rho| 2.12)
+    (2.5, 1.0, 0.2),  # stable: complex pair, |rho| 0.73
+    (0.5, 0.5, 0.05),  # unstable, |rho| 1.24
 ]
 
 
@@ -142,8 +140,10 @@ def test_damped_mathieu(a, q, c, method):
 
 # ---------------------------------------------------------------- (c) known exponents 0 and -24
 def _P_known(t):
-    # x = [u, u']: u'' + (24 + 10 sin t) u' + 10 cos t u = 0 has the solution u = 1 ... no:
-    # A = [[0, 1], [-10 cos t, -24 - 10 sin t]] has characteristic exponents 0 and -24
+    # A(t) = [[0, 1], [-10 cos t, -24 - 10 sin t]] has characteristic exponents 0 and -24
+    # exactly: u'' + (24 + 10 sin t) u' + 10 cos t u = 0 is (u' + (24 + 10 sin t) u)' = 0, so
+    # u' + (24 + 10 sin t) u = k; k = 0 gives u = exp(10 cos t - 24 t) (exponent -24) and
+    # k != 0 a periodic solution (exponent 0)
     t = np.asarray(t)
     out = np.zeros((t.size, 2, 2))
     out[:, 0, 1] = 1.0
@@ -266,7 +266,9 @@ def test_expm_stack_shapes_zero_and_complex():
     E = expm_stack(A)
     assert E.shape == A.shape
     np.testing.assert_allclose(E[1, 2], scipy.linalg.expm(A[1, 2]), rtol=1e-13, atol=1e-14)
-    np.testing.assert_array_equal(expm_stack(np.zeros((3, 2, 2))), np.broadcast_to(np.eye(2), (3, 2, 2)))
+    # exp(0) = I (to one ulp: the Pade quotient is formed by an LU solve)
+    np.testing.assert_allclose(expm_stack(np.zeros((3, 2, 2))), np.broadcast_to(np.eye(2), (3, 2, 2)),
+                               rtol=0, atol=2.3e-16)
     Z = rng.normal(size=(5, 3, 3)) + 1j * rng.normal(size=(5, 3, 3))
     np.testing.assert_allclose(expm_stack(Z), scipy.linalg.expm(Z), rtol=1e-13, atol=1e-13)
 
@@ -361,12 +363,6 @@ def test_non_finite_P_raises_numerical_error(P):
         solve_floquet(FunctionSystem(P, TWO_PI), steps=16, context="case Omega=7 XYZ")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="library bug: expm_stack (.astype(int) of NaN scaling exponents, matmul on NaN/inf) and "
-    "floquet._comm/tree_product emit RuntimeWarnings before the finiteness check, so under "
-    "filterwarnings=error (this project's pytest setting) a RuntimeWarning escapes instead of NumericalError",
-)
 def test_non_finite_P_under_warnings_as_errors():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -375,11 +371,6 @@ def test_non_finite_P_under_warnings_as_errors():
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-@pytest.mark.xfail(
-    strict=True,
-    reason="library bug: solve_floquet with automatic steps calls required_steps -> np.linalg.eigvals on "
-    "the non-finite P and raises numpy.linalg.LinAlgError, not NumericalError",
-)
 def test_non_finite_P_automatic_steps():
     with pytest.raises(NumericalError, match="XYZ"):
         solve_floquet(FunctionSystem(_P_nan, TWO_PI), context="XYZ")
@@ -409,10 +400,11 @@ def sl_table_iii(single_link_arm):
 
 def test_single_link_table_iii_converged(sl_table_iii):
     res, ref = sl_table_iii
-    # Default engine (256 steps for every trial) against the same engine with 8192 steps
-    # (32x finer, error ~1e6x smaller).  The bound is 1e-8 relative to max(1, |rho|max):
-    # the unstable trial 1 (|rho|max = 4.07) has an absolute error of 1.03e-8
-    # (2.5e-9 relative); all others are <= 5e-10.
+    # Default engine (the arm file's numerics.min_steps for every trial, none is stiff here)
+    # against the same engine with 8192 steps.  The bound is 1e-8 relative to
+    # max(1, |rho|max): with min_steps = 256 the unstable trial 1 (|rho|max = 4.07) has an
+    # absolute error of 1.03e-8 (2.5e-9 relative), all others <= 5e-10; with 512 steps
+    # every trial is within 1e-9.
     assert np.all(np.abs(res.rho_max - ref.rho_max) <= 1e-8 * np.maximum(1.0, ref.rho_max))
     assert_liouville(res)
     assert_liouville(ref)
@@ -458,18 +450,19 @@ def test_tr_table_4_paper(tr_table_4):
     agree = [0, 1, 2, 3, 4, 5, 7]  # trials 1-6 and 8: within 0.5% (observed <= 0.008%)
     np.testing.assert_allclose(rho[agree], TABLE_4_RHO[agree], rtol=0.005)
     # Known discrepancy: trials 7 and 9 (kp1 = 10) give 0.8288 and 0.8934 here against the
-    # printed 0.8405 and 0.9473 (-1.4% and -5.7%); the converged reference below confirms
-    # our values, so the printed ones are not reproduced by the paper's own model.
+    # printed 0.8405 and 0.9473 (-1.4% and -5.7%).  Our values are converged (see
+    # test_tr_table_4_converged); the cause of the difference is not known.
     for j, ours in ((6, 0.82876), (8, 0.89339)):
         assert abs(rho[j] / TABLE_4_RHO[j] - 1.0) > 0.01
         assert rho[j] == pytest.approx(ours, abs=1e-4)
 
 
-def test_tr_table_4_liouville(tr_table_4):
+def test_tr_table_4_liouville(tr_arm, tr_table_4):
     assert_liouville(tr_table_4)
-    # the stiff trials (kd2 = 35 or kd1 = 30 with kd2 = 35) get far more than min_steps
-    assert set(np.unique(tr_table_4.steps_used)) >= {1024}
-    assert tr_table_4.steps_used.max() > 40 * 1024
+    # the stiff trials 3, 4 and 8 (kd2 = 35) get ~47000 steps by the stiffness rule
+    steps = tr_table_4.steps_used
+    assert np.all(steps >= tr_arm.numerics["min_steps"])
+    assert np.all(steps[[2, 3, 7]] > 40000)
 
 
 @pytest.mark.slow
@@ -534,4 +527,3 @@ def test_floquet_result_for_evaluate_protocol(single_link_arm):
         assert getattr(res, name).shape == (9,)
     assert res.multipliers.shape == (9, 2 * single_link_arm.n)
     assert res.period == pytest.approx(1.0)
-    assert isinstance(SimpleNamespace(**vars(res)).rho_max, np.ndarray)

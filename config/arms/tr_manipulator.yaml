@@ -29,4 +29,4 @@ numerics:
   min_steps: 1024           # Magnus steps per period, at least (stiff gain sets get more)
   stiffness_theta: 12       # steps >= T * max spectral radius of P(t) / theta
   periodic_points: 401
-  periodic_substeps: 16
+  periodic_substeps: 64      # Magnus steps between output points (velocities to ~1e-7)

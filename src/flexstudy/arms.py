@@ -25,7 +25,7 @@ NUMERICS_DEFAULTS = {
     "min_steps": 256,
     "stiffness_theta": 12.0,
     "periodic_points": 401,
-    "periodic_substeps": 16,
+    "periodic_substeps": 64,
 }
 _PARAM_DEFAULTS = {"gravity": 9.81, "payload_mass": 0.0}
 

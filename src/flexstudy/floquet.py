@@ -57,7 +57,7 @@ def _comm(a, b):
     return a @ b - b @ a
 
 
-def magnus_propagators(P, t0: float, t1: float, steps: int, method: str = "magnus4"):
+def magnus_propagators(P, t0: float, t1: float, steps: int, method: str = "magnus4", context: str = ""):
     """Return the Magnus step exponents :math:`\\Omega_k` on a uniform grid.
 
     Parameters
@@ -85,6 +85,10 @@ def magnus_propagators(P, t0: float, t1: float, steps: int, method: str = "magnu
     starts = t0 + h * np.arange(steps)
     tt = (starts[:, None] + h * nodes[None, :]).ravel()
     A = np.asarray(P(tt))
+    if not np.all(np.isfinite(A)):
+        raise NumericalError(
+            f"non-finite state matrix P(t) for {context or 'this system'}; method={method}, steps={steps}"
+        )
     A = A.reshape((steps, len(nodes)) + A.shape[1:])
     if method == "magnus4":
         a1, a2 = A[:, 0], A[:, 1]
@@ -180,7 +184,7 @@ def monodromy(P, period: float, steps: int, method: str = "magnus4", trace=None,
     NumericalError
         If the monodromy matrix is not finite.
     """
-    Om = magnus_propagators(P, 0.0, period, steps, method)
+    Om = magnus_propagators(P, 0.0, period, steps, method, context=context)
     single = Om.ndim == 3
     if single:
         Om = Om[:, None]
@@ -260,7 +264,7 @@ class FunctionSystem:
         return FunctionSystem(self._P, self.period, self._trace, base[np.asarray(index)])
 
 
-def required_steps(system, min_steps: int, theta: float, samples: int = 64) -> np.ndarray:
+def required_steps(system, min_steps: int, theta: float, samples: int = 64, context: str = "") -> np.ndarray:
     """Steps per period for each batch entry so that :math:`h\\,\\max_t\\rho(P(t)) \\le \\theta`.
 
     With this step the fastest decaying component of a step propagator,
@@ -273,7 +277,10 @@ def required_steps(system, min_steps: int, theta: float, samples: int = 64) -> n
     ndarray of int, shape (B,)
     """
     t = (np.arange(samples) + 0.5) * system.period / samples
-    rad = np.abs(np.linalg.eigvals(system.P(t))).max(axis=(0, 2))
+    Pt = system.P(t)
+    if not np.all(np.isfinite(Pt)):
+        raise NumericalError(f"non-finite state matrix P(t) for {context or 'this system'}: cannot choose the step count")
+    rad = np.abs(np.linalg.eigvals(Pt)).max(axis=(0, 2))
     need = np.ceil(system.period * rad / theta)
     steps = np.maximum(int(min_steps), need)
     return (np.ceil(steps / 64.0) * 64).astype(int)
@@ -307,7 +314,7 @@ def solve_floquet(system, min_steps: int = 256, method: str = "magnus4", theta: 
         ``steps`` holds the largest count used; ``steps_used`` (array) the count per entry.
     """
     b = system.batch
-    per = np.full(b, int(steps)) if steps else required_steps(system, min_steps, theta)
+    per = np.full(b, int(steps)) if steps else required_steps(system, min_steps, theta, context=context)
     parts = {}
     for n in np.unique(per):
         idx = np.where(per == n)[0]

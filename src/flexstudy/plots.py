@@ -16,6 +16,9 @@ function                       figures
 :func:`fig_stability_map`      :math:`|\\rho|_{\\max}` over a gain grid
 =============================  ==================================================
 
+:func:`make_figure` dispatches the pipeline's figure kinds (``mean_snr``,
+``periodic``, ``tip_path``, ``torque``, ``convergence``, ``transient``) to them.
+
 The figures are built with the object-oriented :class:`~matplotlib.figure.Figure`
 API (no pyplot state, no GUI backend, safe in Snakemake jobs and threads) inside
 the shared style ``flexstudy.mplstyle`` shipped with the package, applied with
@@ -57,6 +60,7 @@ from matplotlib import colors as mcolors
 from matplotlib import style as mstyle
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from .errors import ConfigError
 
@@ -67,6 +71,7 @@ __all__ = [
     "STYLE_FILE",
     "DPI",
     "style_context",
+    "arm_labels",
     "case_label",
     "case_label_from_gains",
     "taguchi_path",
@@ -77,6 +82,7 @@ __all__ = [
     "fig_transient",
     "fig_taguchi_convergence",
     "fig_stability_map",
+    "make_figure",
     "save",
 ]
 
@@ -94,27 +100,66 @@ RIGID = {"color": "k", "linestyle": "--", "label": "rigid link"}
 
 #: Axis labels and units of the two papers' arms: coordinates ``y1..yn``
 #: (actuated joint perturbations first, then the modal coordinates, whose mode
-#: shapes are dimensionless so that :math:`q_e` is in m) and actuator forces
-#: ``tau1..``.
+#: shapes are dimensionless so that :math:`q_e` is in m), actuator forces
+#: ``tau1..`` and the SI units of the PD gains (force unit per joint unit).
 ARM_LABELS = {
     "single_link": {
         "coord_labels": [r"$y_1 = \Delta q_a$", r"$y_2 = q_e$"],
         "coord_units": ["rad", "m"],
         "force_labels": [r"$\tau$"],
         "force_units": ["N·m"],
+        "gain_units": {"kp1": "N·m/rad", "kd1": "N·m·s/rad"},
     },
     "tr_manipulator": {
         "coord_labels": [r"$y_1 = \Delta q_{a1}$", r"$y_2 = \Delta q_{a2}$", r"$y_3 = q_e$"],
         "coord_units": ["m", "rad", "m"],
         "force_labels": [r"$F$", r"$\tau$"],
         "force_units": ["N", "N·m"],
+        "gain_units": {"kp1": "N/m", "kp2": "N·m/rad", "kd1": "N·s/m", "kd2": "N·m·s/rad"},
     },
 }
+
+
+
+def arm_labels(arm_kind: str | None, n_coords: int | None = None) -> dict:
+    """Axis labels and units of an arm kind, fitted to its number of coordinates.
+
+    Parameters
+    ----------
+    arm_kind : str or None
+        Model kind (``arm.kind``: ``"single_link"``, ``"tr_manipulator"``); an
+        unknown kind gives generic labels :math:`y_i`, :math:`\\tau_j` (unit ``–``).
+    n_coords : int, optional
+        Number of coordinates ``y1..yn`` of the tables; when it differs from the
+        preset (an arm with more modes), the actuated labels are kept and the
+        modal coordinates become :math:`q_{e1}, q_{e2}, ...` (m).
+
+    Returns
+    -------
+    dict
+        ``coord_labels``, ``coord_units``, ``force_labels``, ``force_units``
+        (None for an unknown kind) and ``gain_units`` (a dict, possibly empty).
+    """
+    preset = ARM_LABELS.get(arm_kind)
+    if preset is None:
+        return {"coord_labels": None, "coord_units": None, "force_labels": None, "force_units": None,
+                "gain_units": {}}
+    out = {k: (dict(v) if isinstance(v, dict) else list(v)) for k, v in preset.items()}
+    if n_coords is not None and n_coords != len(out["coord_labels"]):
+        na = len(out["force_labels"])
+        if n_coords < na:
+            raise ConfigError(f"arm kind {arm_kind!r} has {na} actuated coordinates; the tables have {n_coords}")
+        out["coord_labels"] = out["coord_labels"][:na] + [rf"$y_{{{na + k + 1}}} = q_{{e{k + 1}}}$"
+                                                          for k in range(n_coords - na)]
+        out["coord_units"] = out["coord_units"][:na] + ["m"] * (n_coords - na)
+    return out
+
 
 _ROW_HEIGHT = 1.9  # in, per row of panels
 _TITLE_HEIGHT = 0.9  # in, suptitle + legend
 _MAX_COLS = 3
-_DERIVATIVE = {"y": ("{}", "{}"), "dy": ("d({})/dt", "{}/s"), "ddy": ("d²({})/dt²", "{}/s²")}
+_DERIVATIVE = {"y": "", "dy": "/s", "ddy": "/s²"}
+_QUANTITY = {"y": "perturbation", "dy": "velocity", "ddy": "acceleration"}
 _GAIN_RE = re.compile(r"^k([pd])(\d+)$")
 
 
@@ -153,6 +198,19 @@ def _new_figure(rows: int = 1, height: float | None = None) -> Figure:
 def _axis_label(label: str, unit: str | None) -> str:
     unit = unit if unit not in (None, "", "-") else "–"
     return f"{label} ({unit})"
+
+
+def _gain_unit(name: str, gain_units: Mapping | None) -> str:
+    return (gain_units or {}).get(name, "SI")
+
+
+def _time_axis(ax, t) -> None:
+    ax.set_xlim(t[0], t[-1])
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+
+
+def _plain(value, _pos=None) -> str:
+    return f"{value:g}"
 
 
 def _factor_label(name: str) -> str:
@@ -290,25 +348,54 @@ def _proxy(style: dict, **kw) -> Line2D:
     return Line2D([], [], **{**style, **kw})
 
 
-def _case_grid(fig: Figure, n_cases: int, n_rows: int, max_cols: int = _MAX_COLS):
-    """Axes grid: one column per case (wrapped after ``max_cols``), ``n_rows`` rows per case."""
-    ncols = min(n_cases, max_cols)
-    blocks = -(-n_cases // ncols)
-    axes = fig.subplots(blocks * n_rows, ncols, squeeze=False)
+def _case_grid(fig: Figure, n_cases: int, n_rows: int, n_sub: int = 1, max_cols: int = _MAX_COLS,
+               titles: Sequence | None = None):
+    """Axes grid: a block of ``n_rows`` x ``n_sub`` panels per case, blocks side by side (wrapped).
+
+    Returns ``cells`` with ``cells[case][row][sub]`` an Axes.  With ``titles``
+    (one per case) and ``n_sub > 1`` each block is a subfigure titled with it.
+    """
+    per_row = max(1, min(n_cases, max_cols // n_sub))
+    blocks = -(-n_cases // per_row)
+    if titles is not None and n_sub > 1:
+        subs = fig.subfigures(blocks, per_row, squeeze=False)
+        cells = []
+        for c in range(n_cases):
+            sub = subs[divmod(c, per_row)]
+            if titles[c]:
+                sub.suptitle(titles[c], fontsize=matplotlib.rcParams["axes.titlesize"])
+            cells.append([list(row) for row in sub.subplots(n_rows, n_sub, squeeze=False)])
+        return cells
+    axes = fig.subplots(blocks * n_rows, per_row * n_sub, squeeze=False)
     cells = []
     for c in range(n_cases):
-        b, col = divmod(c, ncols)
-        cells.append([axes[b * n_rows + r, col] for r in range(n_rows)])
-    for c in range(n_cases, blocks * ncols):  # unused cells of the last block
-        b, col = divmod(c, ncols)
+        b, col = divmod(c, per_row)
+        cells.append([[axes[b * n_rows + r, col * n_sub + k] for k in range(n_sub)] for r in range(n_rows)])
+    for c in range(n_cases, blocks * per_row):  # unused cells of the last block
+        b, col = divmod(c, per_row)
         for r in range(n_rows):
-            axes[b * n_rows + r, col].set_visible(False)
+            for k in range(n_sub):
+                axes[b * n_rows + r, col * n_sub + k].set_visible(False)
     return cells
+
+
+def _grid_rows(n_cases: int, n_rows: int, n_sub: int = 1, max_cols: int = _MAX_COLS) -> int:
+    per_row = max(1, min(n_cases, max_cols // n_sub))
+    return n_rows * -(-n_cases // per_row)
+
+
+def _quantity_label(q: str, i: int, label: str, unit: str) -> str:
+    if q == "y":
+        return _axis_label(label, unit)
+    dots = {"dy": r"\dot", "ddy": r"\ddot"}[q]
+    unit = "1" if unit in (None, "", "-", "–") else unit
+    return _axis_label(rf"${dots}{{y}}_{{{i}}}$", unit + _DERIVATIVE[q])
 
 
 # -- figures -------------------------------------------------------------------
 def fig_mean_snr(levels: pd.DataFrame, iteration: int = 1, title: str | None = None,
-                 case: str | None = None, factor_labels: Mapping | None = None) -> Figure:
+                 case: str | None = None, factor_labels: Mapping | None = None,
+                 gain_units: Mapping | None = None) -> Figure:
     """Mean SNR of each level of each factor in one Taguchi iteration (Fig. 2 of both papers).
 
     One panel per factor (Taguchi main-effects plot): x is the level code 1..3
@@ -330,6 +417,9 @@ def fig_mean_snr(levels: pd.DataFrame, iteration: int = 1, title: str | None = N
         Case label (:func:`case_label`), a second title line.
     factor_labels : mapping, optional
         ``{factor: label}``; default :math:`k_{p1}` etc.
+    gain_units : mapping, optional
+        ``{factor: unit}`` of the level values (e.g. ``ARM_LABELS[arm]["gain_units"]``);
+        default ``"SI"``.
 
     Returns
     -------
@@ -356,7 +446,7 @@ def fig_mean_snr(levels: pd.DataFrame, iteration: int = 1, title: str | None = N
                     markeredgecolor="k", markeredgewidth=0.6)
             ax.set_xticks(lv, [f"{int(l)}\n{v:.4g}" for l, v in zip(lv, d["value"])])
             ax.set_xlim(0.6, 3.4)
-            ax.set_xlabel(f"level of {factor_labels.get(f, _factor_label(f))} (value)")
+            ax.set_xlabel(f"level\nvalue ({_gain_unit(f, gain_units)})")
             ax.set_title(factor_labels.get(f, _factor_label(f)))
         axes[0].set_ylabel("mean SNR (dB)")
         _legend(fig, [_proxy({"color": "C0", "linestyle": "-", "marker": "o"}, label="mean SNR of the level"),
@@ -377,43 +467,50 @@ def _coordinate_figure(cases: dict, quantities: Sequence[str], labels, units, ti
     for key, df in cases.items():
         cols = ["t"] + [f"{q}{i}" for q in quantities for i in idx]
         _require(df, cols, f"{table} {key!r}" if key is not None else table)
-    rows = [(q, i, lab, unit) for q in quantities for i, lab, unit in zip(idx, labels, units)]
+    coords = list(zip(idx, labels, units))
     many = len(cases) > 1
     single_key = None if many else next(iter(cases))
     with style_context():
         if overlay:
+            rows = [(q, i, lab, unit) for q in quantities for i, lab, unit in coords]
             fig = _new_figure(len(rows))
             axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
             handles = []
             for c, (key, df) in enumerate(cases.items()):
                 t = df["t"].to_numpy(float)
-                tau = (t - t[0]) / (t[-1] - t[0])
+                phase = (t - t[0]) / (t[-1] - t[0])
                 style = FLEXIBLE if not many else {"color": f"C{c % 10}", "linestyle": "-"}
                 name = key if key not in (None, "") else legend_label
                 for ax, (q, i, lab, unit) in zip(axes, rows):
-                    ax.plot(tau, df[f"{q}{i}"].to_numpy(float), **{**style, "label": None})
+                    ax.plot(phase, df[f"{q}{i}"].to_numpy(float), **{**style, "label": None})
                 handles.append(_proxy(style, label=name))
             for ax, (q, i, lab, unit) in zip(axes, rows):
-                ax.set_ylabel(_axis_label(_DERIVATIVE[q][0].format(lab), _DERIVATIVE[q][1].format(unit)))
+                ax.set_ylabel(_quantity_label(q, i, lab, unit))
             axes[-1].set_xlabel("t / T (–)")
             axes[-1].set_xlim(0.0, 1.0)
             _legend(fig, handles, ncols=min(len(handles), 3))
         else:
-            fig = _new_figure(len(rows) * -(-len(cases) // _MAX_COLS))
-            cells = _case_grid(fig, len(cases), len(rows))
+            nq = len(quantities)
+            fig = _new_figure(_grid_rows(len(cases), len(coords), nq))
+            heads = [_panel_title(key, c, many) for c, key in enumerate(cases)]
+            cells = _case_grid(fig, len(cases), len(coords), nq, titles=heads if many else None)
             for c, (key, df) in enumerate(cases.items()):
                 t = df["t"].to_numpy(float)
-                col = cells[c]
-                for r, (ax, (q, i, lab, unit)) in enumerate(zip(col, rows)):
-                    ax.plot(t, df[f"{q}{i}"].to_numpy(float), **{**FLEXIBLE, "label": None})
-                    ax.set_ylabel(_axis_label(_DERIVATIVE[q][0].format(lab), _DERIVATIVE[q][1].format(unit)))
-                    ax.set_xlim(t[0], t[-1])
-                    if r < len(rows) - 1:
-                        ax.sharex(col[-1])
-                        ax.tick_params(labelbottom=False)
-                col[-1].set_xlabel("t (s)")
-                if many:
-                    col[0].set_title(_panel_title(key, c, True))
+                block = cells[c]
+                for k, q in enumerate(quantities):
+                    bottom = block[-1][k]
+                    for r, (i, lab, unit) in enumerate(coords):
+                        ax = block[r][k]
+                        ax.plot(t, df[f"{q}{i}"].to_numpy(float), **{**FLEXIBLE, "label": None})
+                        ax.set_ylabel(_quantity_label(q, i, lab, unit))
+                        _time_axis(ax, t)
+                        if r < len(coords) - 1:
+                            ax.sharex(bottom)
+                            ax.tick_params(labelbottom=False)
+                    bottom.set_xlabel("t (s)")
+                    head = _QUANTITY[q] if nq > 1 else heads[c]
+                    if head:
+                        block[0][k].set_title(head)
             _legend(fig, [_proxy(FLEXIBLE, label=legend_label)])
         _suptitle(fig, title, default_title, single_key)
     return fig
@@ -470,7 +567,7 @@ def fig_transient(transient, coord_labels: Sequence[str] | None = None, coord_un
     title : str, optional
         Figure title (default ``"Transient vibration of the closed loop"``).
     velocities : bool
-        Also draw ``dy1..dyn`` (rows below the coordinates).
+        Also draw ``dy1..dyn``, in a second column of each case.
 
     Returns
     -------
@@ -482,7 +579,7 @@ def fig_transient(transient, coord_labels: Sequence[str] | None = None, coord_un
                               "flexible link: response from the initial state", False, "transient table")
 
 
-def fig_tip_path(inverse, title: str | None = None, error: bool = False) -> Figure:
+def fig_tip_path(inverse, title: str | None = None, error: bool = False, ncols: int | None = None) -> Figure:
     """Path of the operating point E, flexible vs rigid link (single-link Fig. 4, T-R Figs. 10-12).
 
     Parameters
@@ -495,24 +592,42 @@ def fig_tip_path(inverse, title: str | None = None, error: bool = False) -> Figu
         Figure title (default ``"Position of the operating point E"``).
     error : bool
         Add a row with the position error :math:`d_e(t)` (eq. 64) under each path.
+    ncols : int, optional
+        Panels per row (default: the number of cases, at most 3).
 
     Returns
     -------
     Figure
-        Panels with equal aspect; the circle marks t = 0.
+        Paths with equal aspect (the rigid path dashed over the flexible one,
+        circles at t = 0); the figure height follows the paths' aspect ratio.
+        The joint error and the elastic deflection both move E along the rigid
+        arc, so the paths differ mostly near the turning points; ``error=True``
+        shows the distance at each instant.
     """
     cases = _as_cases(inverse, "inverse")
     cols = ["x_E", "y_E", "x_E_rigid", "y_E_rigid"] + (["t", "d_e"] if error else [])
     for key, df in cases.items():
         _require(df, cols, f"inverse table {key!r}" if key is not None else "inverse table")
     many = len(cases) > 1
+    keys = list(cases)
     nrows = 2 if error else 1
     with style_context():
-        blocks = -(-len(cases) // _MAX_COLS)
-        fig = _new_figure(height=max(_TITLE_HEIGHT + 2.6 * blocks + (1.6 * blocks if error else 0.0),
-                                     0.75 * matplotlib.rcParams["figure.figsize"][1]))
-        ncols = min(len(cases), _MAX_COLS)
-        ratios = [2.6, 1.6] * blocks if error else None
+        width = matplotlib.rcParams["figure.figsize"][0]
+        ncols = int(ncols or min(len(cases), _MAX_COLS))
+        blocks = -(-len(cases) // ncols)
+        panel_w = width / ncols - 0.5  # minus the y label and ticks
+        path_h, ratios = [], []
+        for b in range(blocks):
+            aspect = 0.0
+            for df in (cases[k] for k in keys[b * ncols:(b + 1) * ncols]):
+                xs = np.concatenate([df["x_E"], df["x_E_rigid"]]).astype(float)
+                ys = np.concatenate([df["y_E"], df["y_E_rigid"]]).astype(float)
+                aspect = max(aspect, (np.ptp(ys) + 1e-12) / (np.ptp(xs) + 1e-12))
+            h = float(np.clip(panel_w * aspect * 1.05, 0.9, 4.6)) + 0.35 + (0.4 if many else 0.0)
+            path_h.append(h)
+            ratios += [h, 1.7] if error else [h]
+        height = _TITLE_HEIGHT + sum(ratios)
+        fig = _new_figure(height=height)
         axes = fig.subplots(blocks * nrows, ncols, squeeze=False, gridspec_kw={"height_ratios": ratios})
         for c in range(len(cases), blocks * ncols):
             b, col = divmod(c, ncols)
@@ -521,12 +636,13 @@ def fig_tip_path(inverse, title: str | None = None, error: bool = False) -> Figu
         for c, (key, df) in enumerate(cases.items()):
             b, col = divmod(c, ncols)
             ax = axes[b * nrows, col]
-            ax.plot(df["x_E_rigid"], df["y_E_rigid"], **RIGID)
             ax.plot(df["x_E"], df["y_E"], **FLEXIBLE)
+            ax.plot(df["x_E_rigid"], df["y_E_rigid"], **RIGID)
             ax.plot(df["x_E"].iloc[0], df["y_E"].iloc[0], marker="o", color=FLEXIBLE["color"], linestyle="none")
             ax.plot(df["x_E_rigid"].iloc[0], df["y_E_rigid"].iloc[0], marker="o", color=RIGID["color"],
                     markerfacecolor="none", linestyle="none")
-            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_aspect("equal", adjustable="box")
+            ax.margins(0.04)
             ax.set_xlabel(_axis_label("$x_E$", "m"))
             ax.set_ylabel(_axis_label("$y_E$", "m"))
             if many:
@@ -535,7 +651,7 @@ def fig_tip_path(inverse, title: str | None = None, error: bool = False) -> Figu
                 ax2 = axes[b * nrows + 1, col]
                 t = df["t"].to_numpy(float)
                 ax2.plot(t, df["d_e"].to_numpy(float), color="C2", linestyle="-")
-                ax2.set_xlim(t[0], t[-1])
+                _time_axis(ax2, t)
                 ax2.set_ylim(bottom=0.0)
                 ax2.set_xlabel("t (s)")
                 ax2.set_ylabel(_axis_label("$d_e$", "m"))
@@ -544,7 +660,7 @@ def fig_tip_path(inverse, title: str | None = None, error: bool = False) -> Figu
         if error:
             handles.append(_proxy({"color": "C2", "linestyle": "-"}, label="position error $d_e$ (eq. 64)"))
         _legend(fig, handles)
-        _suptitle(fig, title, "Position of the operating point E", None if many else next(iter(cases)))
+        _suptitle(fig, title, "Position of the operating point E", None if many else keys[0])
     return fig
 
 
@@ -582,16 +698,16 @@ def fig_torque(inverse, force_labels: Sequence[str] | None = None, force_units: 
                  f"inverse table {key!r}" if key is not None else "inverse table")
     many = len(cases) > 1
     with style_context():
-        fig = _new_figure(len(idx) * -(-len(cases) // _MAX_COLS))
+        fig = _new_figure(_grid_rows(len(cases), len(idx)))
         cells = _case_grid(fig, len(cases), len(idx))
         for c, (key, df) in enumerate(cases.items()):
             t = df["t"].to_numpy(float)
-            col = cells[c]
+            col = [row[0] for row in cells[c]]
             for r, (ax, j, lab, unit) in enumerate(zip(col, idx, force_labels, force_units)):
                 flex, rig = df[f"tau{j}"].to_numpy(float), df[f"tau{j}_rigid"].to_numpy(float)
-                ax.plot(t, rig, **RIGID)
                 ax.plot(t, flex, **FLEXIBLE)
-                ax.set_xlim(t[0], t[-1])
+                ax.plot(t, rig, **RIGID)
+                _time_axis(ax, t)
                 ax.set_ylabel(_axis_label(lab, unit))
                 if annotate:
                     ax.text(0.02, 0.96, f"max|Δ| = {np.max(np.abs(flex - rig)):.3g} {unit}",
@@ -620,7 +736,8 @@ def _best_trials(trials: pd.DataFrame, rho_d: float, name: str) -> pd.DataFrame:
 
 
 def fig_taguchi_convergence(trials, rho_d, levels=None, title: str | None = None,
-                            paper_gains: Mapping | None = None, factor_labels: Mapping | None = None) -> Figure:
+                            paper_gains: Mapping | None = None, factor_labels: Mapping | None = None,
+                            gain_units: Mapping | None = None, designed_gains: Mapping | None = None) -> Figure:
     """Convergence of the iterated Taguchi design, one line per case.
 
     Top row: :math:`|\\rho|_{\\max}` of the best trial of each iteration (the
@@ -645,10 +762,16 @@ def fig_taguchi_convergence(trials, rho_d, levels=None, title: str | None = None
         drawn dotted in the case colour in the factor panels.
     factor_labels : mapping, optional
         ``{factor: label}``; default :math:`k_{p1}` etc.
+    gain_units : mapping, optional
+        ``{factor: unit}``; default ``"SI"``.
+    designed_gains : mapping, optional
+        ``{case label: {factor: value}}``: the final designed gains (after a
+        refinement, if any), drawn as a diamond after the last iteration.
 
     Returns
     -------
     Figure
+        A factor panel has a log scale when its values span more than 20:1.
     """
     tcases = _as_cases(trials, "trials")
     keys = list(tcases)
@@ -662,6 +785,7 @@ def fig_taguchi_convergence(trials, rho_d, levels=None, title: str | None = None
         factors += [f for f in dict.fromkeys(lv["factor"]) if f not in factors]
     factor_labels = dict(factor_labels or {})
     paper_gains = dict(paper_gains or {})
+    designed_gains = dict(designed_gains or {})
     many = len(keys) > 1
     nrows = 1 + -(-len(factors) // 2)
     tiny = 1e-16
@@ -687,23 +811,35 @@ def fig_taguchi_convergence(trials, rho_d, levels=None, title: str | None = None
                     a.plot(mid["iteration"], mid["value"], color=colour, linestyle="-")
                 if f in paper_gains.get(k, {}):
                     a.axhline(float(paper_gains[k][f]), color=colour, linestyle=":", linewidth=1.2)
-        ax_rho.set_ylabel(r"$|\rho|_{\max}$ of the best trial (–)")
+                if f in designed_gains.get(k, {}):
+                    a.plot([int(it[-1]) + 1], [float(designed_gains[k][f])], color=colour, marker="D",
+                           markeredgecolor="k", markersize=5, linestyle="none")
+        ax_rho.set_ylabel(r"$|\rho|_{\max}$ (–)")
+        ax_rho.set_title(r"(a) $|\rho|_{\max}$ of the best trial")
         ax_rho.set_ylim(bottom=0.0)
         ax_err.set_ylabel(r"$||\rho|_{\max} - \rho_d|$ (–)")
-        for a, f in zip(axes[1:].ravel(), factors):
+        ax_err.set_title(r"(b) distance of the best trial to $\rho_d$")
+        for n, (a, f) in enumerate(zip(axes[1:].ravel(), factors)):
             lab = factor_labels.get(f, _factor_label(f))
-            a.set_ylabel(f"middle level of {lab} (–)")
-            vals = np.concatenate([lv.loc[lv["factor"] == f, "value"].to_numpy(float) for lv in lcases.values()])
-            if vals.size and np.all(vals > 0) and vals.max() / vals.min() > 30:
+            a.set_ylabel(_axis_label(lab, _gain_unit(f, gain_units)))
+            a.set_title(f"({chr(ord('c') + n)}) middle level of {lab}")
+            vals = np.array([float(v) for line in a.get_lines() for v in np.atleast_1d(line.get_ydata())])
+            if vals.size and np.all(vals > 0) and vals.max() / vals.min() > 20:
                 a.set_yscale("log")
+                a.yaxis.set_major_formatter(FuncFormatter(_plain))
+                if math.floor(math.log10(vals.min())) == math.floor(math.log10(vals.max())):
+                    a.yaxis.set_minor_formatter(FuncFormatter(_plain))  # no decade tick in range
         for a in axes[1:].ravel()[len(factors):]:
             a.set_visible(False)
         for col in range(2):
             visible = [axes[r, col] for r in range(nrows) if axes[r, col].get_visible()]
-            visible[-1].set_xlabel("iteration")
+            visible[-1].set_xlabel("iteration (–)")
             visible[-1].tick_params(labelbottom=True)
         handles.append(_proxy({"color": "0.3", "linestyle": ":"}, label=r"target $\rho_d$"
                               + (" / paper's gains" if paper_gains else "")))
+        if designed_gains and factors:
+            handles.append(_proxy({"color": "0.6", "linestyle": "none", "marker": "D"}, markeredgecolor="k",
+                                  markersize=5, label="designed gains"))
         _legend(fig, handles, ncols=min(len(handles), 3))
         _suptitle(fig, title, "Convergence of the Taguchi design")
     return fig
@@ -733,8 +869,8 @@ def taguchi_path(levels: pd.DataFrame, x: str = "kp1", y: str = "kd1") -> np.nda
 
 def fig_stability_map(map_df: pd.DataFrame, x: str = "kp1", y: str = "kd1", value: str = "rho_max",
                       rho_d: float | None = None, path=None, marks: Mapping | None = None,
-                      title: str | None = None, case: str | None = None,
-                      vmin: float = 1e-2, vmax: float = 1e2) -> Figure:
+                      title: str | None = None, case: str | None = None, gain_units: Mapping | None = None,
+                      vmin: float = 1e-3, vmax: float = 10.0) -> Figure:
     """Heat map of :math:`|\\rho|_{\\max}` over a grid of two gains.
 
     Parameters
@@ -745,7 +881,8 @@ def fig_stability_map(map_df: pd.DataFrame, x: str = "kp1", y: str = "kd1", valu
     x, y : str
         Gain columns on the axes.
     value : str
-        Column coloured (log scale, clipped to [vmin, vmax], centred on 1).
+        Column coloured on a log scale clipped to [vmin, vmax]: blue below 1
+        (asymptotically stable), red above.
     rho_d : float, optional
         Draw the contour :math:`|\\rho|_{\\max} = \\rho_d` besides the stability
         boundary :math:`|\\rho|_{\\max} = 1`.
@@ -758,25 +895,33 @@ def fig_stability_map(map_df: pd.DataFrame, x: str = "kp1", y: str = "kd1", valu
         Figure title (default ``"Largest Floquet multiplier modulus"``).
     case : str, optional
         Case label, a second title line.
+    gain_units : mapping, optional
+        ``{gain: unit}``; default ``"SI"``.
     vmin, vmax : float
-        Colour range.
+        Colour range, ``0 < vmin < 1 < vmax``.
 
     Returns
     -------
     Figure
     """
     _require(map_df, [x, y, value], "stability map table")
+    if not 0 < vmin < 1 < vmax:
+        raise ConfigError(f"need 0 < vmin < 1 < vmax; got vmin={vmin!r}, vmax={vmax!r}")
     grid = map_df.pivot_table(index=y, columns=x, values=value, aggfunc="mean").sort_index().sort_index(axis=1)
     xs, ys = grid.columns.to_numpy(float), grid.index.to_numpy(float)
     z = np.ma.masked_invalid(grid.to_numpy(float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logz = np.ma.masked_invalid(np.log10(np.clip(z.filled(np.nan), vmin, vmax)))
     with style_context():
         fig = _new_figure(height=matplotlib.rcParams["figure.figsize"][1] * 1.25)
         ax = fig.subplots()
-        norm = mcolors.LogNorm(vmin=vmin, vmax=vmax, clip=True)
-        mesh = ax.pcolormesh(xs, ys, np.ma.clip(z, vmin, vmax), shading="nearest", cmap="RdBu_r", norm=norm,
-                             rasterized=True)
+        norm = mcolors.TwoSlopeNorm(vcenter=0.0, vmin=math.log10(vmin), vmax=math.log10(vmax))
+        mesh = ax.pcolormesh(xs, ys, logz, shading="nearest", cmap="RdBu_r", norm=norm, rasterized=True)
         cb = fig.colorbar(mesh, ax=ax, extend="both")
-        cb.set_label(r"$|\rho|_{\max}$ (–)")
+        lo, hi = math.ceil(math.log10(vmin) - 1e-9), math.floor(math.log10(vmax) + 1e-9)
+        cb.set_ticks(np.arange(lo, hi + 1))
+        cb.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{10.0 ** v:g}"))
+        cb.set_label(r"$|\rho|_{\max}$ (–), log scale")
         handles = []
         if len(xs) > 1 and len(ys) > 1:
             ax.contour(xs, ys, z, levels=[1.0], colors="k", linewidths=1.6)
@@ -800,14 +945,101 @@ def fig_stability_map(map_df: pd.DataFrame, x: str = "kp1", y: str = "kd1", valu
         ax.set_xlim(xs.min(), xs.max())
         ax.set_ylim(ys.min(), ys.max())
         ax.grid(False)
-        ax.set_xlabel(_axis_label(_factor_label(x), "–"))
-        ax.set_ylabel(_axis_label(_factor_label(y), "–"))
+        ax.set_xlabel(_axis_label(_factor_label(x), _gain_unit(x, gain_units)))
+        ax.set_ylabel(_axis_label(_factor_label(y), _gain_unit(y, gain_units)))
         if not handles:
             handles.append(_proxy({"color": "none", "linestyle": "none", "marker": "s",
                                    "markerfacecolor": "none"}, label=r"grid of $|\rho|_{\max}$"))
         _legend(fig, handles, ncols=min(len(handles), 2))
         _suptitle(fig, title, "Largest Floquet multiplier modulus", case)
     return fig
+
+
+# -- pipeline dispatch -----------------------------------------------------------
+_CASE_ID = re.compile(r"^(\d+)pi$")
+
+
+def _case_title(case_id, gains_tables: Mapping, multiline: bool) -> str:
+    g = gains_tables.get(case_id)
+    if g is not None and len(g) and "omega" in g.columns:
+        return case_label_from_gains(g, multiline=multiline)
+    m = _CASE_ID.match(str(case_id))
+    return case_label(int(m.group(1)) * math.pi) if m else str(case_id)
+
+
+def make_figure(kind: str, arm_kind: str | None, tables: Mapping, title: str | None = None) -> Figure:
+    """Draw one figure of the pipeline from its stage tables.
+
+    Parameters
+    ----------
+    kind : {"mean_snr", "periodic", "tip_path", "torque", "convergence", "transient"}
+        Figure kind of the study configuration.
+    arm_kind : str or None
+        Model kind of the study's arm (``arm.kind``), for the labels (:func:`arm_labels`).
+    tables : mapping
+        ``{stage: {case id: DataFrame}}`` with the stages the kind reads:
+        ``taguchi_levels`` (mean_snr); ``periodic``; ``inverse`` (tip_path,
+        torque); ``taguchi_levels``, ``taguchi`` and ``gains`` (convergence);
+        ``transient`` (transient).  A ``gains`` stage, where present, puts the
+        gains in the case labels (and :math:`\\rho_d` in the convergence figure);
+        otherwise a case id ``<k>pi`` is labelled :math:`\\Omega = k\\pi` rad/s.
+    title : str, optional
+        Figure title (e.g. the caption of the configuration).
+
+    Returns
+    -------
+    Figure
+    """
+    def stage(name):
+        if name not in tables or not tables[name]:
+            raise ConfigError(f"figure kind {kind!r} needs the `{name}` tables; got stages {sorted(tables)}")
+        return dict(tables[name])
+
+    gains = dict(tables.get("gains") or {})
+    if kind == "mean_snr":
+        levels = stage("taguchi_levels")
+        if len(levels) != 1:
+            raise ConfigError(f"figure kind 'mean_snr' draws one case; got {list(levels)}")
+        (cid, df), = levels.items()
+        lab = arm_labels(arm_kind)
+        g = gains.get(cid)
+        rho = float(g["rho_d"].iloc[0]) if g is not None and "rho_d" in g else None
+        m = _CASE_ID.match(str(cid))
+        case = case_label(int(m.group(1)) * math.pi, rho_d=rho) if m else str(cid)
+        return fig_mean_snr(df, iteration=1, title=title, case=case, gain_units=lab["gain_units"])
+    if kind in ("periodic", "transient"):
+        data = stage(kind)
+        n = len(_indexed(next(iter(data.values())), "y"))
+        lab = arm_labels(arm_kind, n)
+        multiline = len(data) > 1
+        cases = {_case_title(c, gains, multiline): df for c, df in data.items()}
+        fn = fig_periodic if kind == "periodic" else fig_transient
+        return fn(cases, lab["coord_labels"], lab["coord_units"], title=title)
+    if kind in ("tip_path", "torque"):
+        data = stage("inverse")
+        multiline = len(data) > 1
+        cases = {_case_title(c, gains, multiline): df for c, df in data.items()}
+        if kind == "tip_path":
+            return fig_tip_path(cases, title=title)
+        lab = arm_labels(arm_kind)
+        n_act = len(_indexed(next(iter(data.values())), "tau"))
+        fl, fu = lab["force_labels"], lab["force_units"]
+        if fl is not None and len(fl) != n_act:
+            fl = fu = None
+        return fig_torque(cases, fl, fu, title=title)
+    if kind == "convergence":
+        trials, levels = stage("taguchi"), stage("taguchi_levels")
+        gtab = stage("gains")
+        lab = arm_labels(arm_kind)
+        names = {c: _case_title(c, {}, False) for c in trials}
+        rho_d = {names[c]: float(gtab[c]["rho_d"].iloc[0]) for c in trials}
+        designed = {names[c]: {k: float(gtab[c][k].iloc[0]) for k in gtab[c].columns if _GAIN_RE.match(str(k))}
+                    for c in trials}
+        return fig_taguchi_convergence({names[c]: trials[c] for c in trials}, rho_d,
+                                       {names[c]: levels[c] for c in trials}, title=title,
+                                       gain_units=lab["gain_units"], designed_gains=designed)
+    raise ConfigError(f"unknown figure kind {kind!r}; expected one of mean_snr, periodic, tip_path, torque, "
+                      "convergence, transient")
 
 
 # -- output ----------------------------------------------------------------------

@@ -142,7 +142,11 @@ def run_taguchi(evaluate, initial_levels: dict, rho_d: float, iterations: int, t
     TaguchiResult
     """
     factors = list(initial_levels)
-    levels = np.array([np.asarray(initial_levels[f], dtype=float) for f in factors])
+    for f in factors:
+        v = np.asarray(initial_levels[f], dtype=float).ravel()
+        if v.size != 3 or not np.all(np.isfinite(v)) or not np.all(np.diff(v) > 0):
+            raise ConfigError(f"initial levels of `{f}` must be three increasing finite numbers; got {initial_levels[f]!r}")
+    levels = np.array([np.asarray(initial_levels[f], dtype=float).ravel() for f in factors])
     if levels.shape != (len(factors), 3) or not np.all(np.diff(levels, axis=1) > 0):
         raise ConfigError(f"initial levels must be three increasing numbers per factor; got {initial_levels!r}")
     if not 0 < rho_d < 1:

@@ -9,6 +9,8 @@ rule modal_constants:
         "results/{study}/modal_constants.parquet",
     log:
         "logs/{study}/modal_constants.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/modal_constants.py"
 
@@ -26,6 +28,8 @@ rule taguchi:
         "logs/{study}/taguchi/{case}.log",
     resources:
         runtime=30,
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/taguchi.py"
 
@@ -41,6 +45,8 @@ rule floquet:
         paper_gains=lambda w: paper_gains(w.study, w.case),
     log:
         "logs/{study}/floquet/{case}.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/floquet.py"
 
@@ -55,6 +61,8 @@ rule periodic:
         case=lambda w: case_settings(w.study, w.case),
     log:
         "logs/{study}/periodic/{case}.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/periodic.py"
 
@@ -69,6 +77,8 @@ rule inverse:
         case=lambda w: case_settings(w.study, w.case),
     log:
         "logs/{study}/inverse/{case}.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/inverse.py"
 
@@ -83,5 +93,7 @@ rule transient:
         case=lambda w: case_settings(w.study, w.case),
     log:
         "logs/{study}/transient/{case}.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/transient.py"

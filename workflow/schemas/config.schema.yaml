@@ -93,6 +93,41 @@ $defs:
           levels: {$ref: "#/$defs/levels"}
           tolerance: {type: number, exclusiveMinimum: 0, default: 1.0e-6}
       transient: {$ref: "#/$defs/transient"}
+      stability_map:
+        type: object
+        additionalProperties: false
+        description: "|rho|max over a grid of two gains (the other gains at their designed values), per case."
+        required: [x, y, x_range, y_range]
+        properties:
+          x: {type: string, pattern: "^k[pd][0-9]+$"}
+          y: {type: string, pattern: "^k[pd][0-9]+$"}
+          x_range: {type: array, minItems: 2, maxItems: 2, items: {type: number, minimum: 0}}
+          y_range: {type: array, minItems: 2, maxItems: 2, items: {type: number, minimum: 0}}
+          points: {type: integer, minimum: 4, maximum: 1000, default: 120}
+      omega_sweep:
+        type: object
+        additionalProperties: false
+        description: "|rho|max of the uncontrolled and designed closed loops versus Omega (Omega/pi from start to stop)."
+        required: [omega_over_pi]
+        properties:
+          omega_over_pi: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
+          points: {type: integer, minimum: 4, maximum: 5000, default: 300}
+      nonlinear:
+        type: object
+        additionalProperties: false
+        description: Simulation of the nonlinear equations of motion under the same closed-loop law.
+        properties:
+          enabled: {type: boolean, default: true}
+          max_periods: {type: integer, minimum: 1, maximum: 1000, default: 60}
+          rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-10}
+          atol: {type: number, exclusiveMinimum: 0, default: 1.0e-12}
+      fidelity:
+        type: object
+        additionalProperties: false
+        description: Model-fidelity study of a single-link arm (more modes, geometric stiffness, foreshortening).
+        properties:
+          enabled: {type: boolean, default: true}
+          modes: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 8}, default: [1, 2, 3, 4]}
       cases:
         type: object
         minProperties: 1

@@ -55,6 +55,18 @@ class ArmModel:
     actuated_names: ClassVar[tuple] = ()
     #: units of the actuator forces, one per actuated joint
     force_units: ClassVar[tuple] = ()
+    #: names of the actuator forces
+    force_names: ClassVar[tuple] = ()
+    #: units of the actuated coordinates
+    joint_units: ClassVar[tuple] = ()
+
+    def __post_init__(self):
+        """Model-specific checks of the parameters (subclasses extend this)."""
+        if len(self.laws) != self.n_actuated:
+            raise ConfigError(
+                f"{self.source}: motion: expected {self.n_actuated} law(s), one per actuated joint "
+                f"{list(self.actuated_names)}; got {len(self.laws)}"
+            )
 
     # -- sizes ---------------------------------------------------------------
     @property
@@ -75,6 +87,18 @@ class ArmModel:
         """PD gain names in factor order: ``kp1.. kpA, kd1.. kdA``."""
         a = self.n_actuated
         return [f"kp{i + 1}" for i in range(a)] + [f"kd{i + 1}" for i in range(a)]
+
+    @property
+    def coordinate_labels(self) -> list:
+        """Labels of the perturbations y1..yn for tables and figures."""
+        act = [f"Δ{a}" for a in self.actuated_names]
+        el = ["q_e"] if self.n_modes == 1 else [f"q_e{i + 1}" for i in range(self.n_modes)]
+        return act + el
+
+    @property
+    def coordinate_units(self) -> list:
+        """Units of y1..yn (the modal coordinates are dimensionless amplitudes of X_i, in m)."""
+        return list(self.joint_units) + ["m"] * self.n_modes
 
     # -- fundamental motion --------------------------------------------------
     def fundamental(self, t, omega: float):

@@ -44,6 +44,8 @@ class SingleLinkArm(ArmModel):
     kind = "single_link"
     actuated_names = ("q_a",)
     force_units = ("N m",)
+    force_names = ("τ",)
+    joint_units = ("rad",)
 
     def _consts(self):
         p = self.params

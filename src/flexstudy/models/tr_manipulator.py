@@ -53,8 +53,11 @@ class TRManipulatorArm(ArmModel):
     kind = "tr_manipulator"
     actuated_names = ("q_a1", "q_a2")
     force_units = ("N", "N m")
+    force_names = ("F", "τ")
+    joint_units = ("m", "rad")
 
     def __post_init__(self):
+        super().__post_init__()
         if self.modes.n_modes != 1:
             raise ConfigError(
                 f"{self.source}: modes.count: the T-R model supports exactly 1 assumed mode; "

@@ -1,0 +1,29 @@
+# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in environment.txt).
+#   snakemake --profile profiles/slurm
+# Set your account/partition below (or with --default-resources on the command line).
+executor: slurm
+jobs: 100
+latency-wait: 60
+retries: 1
+rerun-incomplete: true
+printshellcmds: false
+default-resources:
+  slurm_partition: "standard"
+  slurm_account: "your_account"
+  mem_mb: 2000
+  runtime: 10          # minutes
+  cpus_per_task: 1
+set-resources:
+  taguchi:
+    runtime: 30
+    mem_mb: 4000
+  floquet:
+    runtime: 10
+  periodic:
+    runtime: 10
+  figure:
+    runtime: 5
+    mem_mb: 1000
+  table:
+    runtime: 5
+    mem_mb: 1000

@@ -1,0 +1,126 @@
+"""Bad input is rejected before any job runs, with a message naming the file, the key, the expected
+and the actual value, and nothing is written under results/."""
+
+import copy
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from flexstudy.arms import read_yaml
+from flexstudy.config import check_config
+from flexstudy.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "tests" / "data" / "smoke.yaml"
+SL_ARM = ROOT / "config" / "arms" / "single_link.yaml"
+TR_ARM = ROOT / "config" / "arms" / "tr_manipulator.yaml"
+
+
+def _set(d, path, value):
+    for k in path[:-1]:
+        d = d[k]
+    if value is _DELETE:
+        del d[path[-1]]
+    else:
+        d[path[-1]] = value
+
+
+_DELETE = object()
+
+# (id, which file, key path, new value, substrings the message must contain)
+CASES = [
+    ("string_number", "sl_arm", ["parameters", "length"], "0.9", ["parameters.length", "expected number", "'0.9'"]),
+    ("missing_key", "sl_arm", ["parameters", "density"], _DELETE, ["parameters", "missing required key", "density"]),
+    ("unknown_key", "sl_arm", ["parameters", "lenght"], 0.9, ["parameters", "unknown key", "lenght"]),
+    ("zero_length", "sl_arm", ["parameters", "length"], 0.0, ["parameters.length", "> 0", "got 0.0"]),
+    ("negative_modulus", "sl_arm", ["parameters", "youngs_modulus"], -7.0e10, ["parameters.youngs_modulus", "> 0", "-70000000000.0"]),
+    ("zero_inertia", "sl_arm", ["parameters", "hub_inertia"], 0, ["parameters.hub_inertia", "> 0", "got 0"]),
+    ("nan_density", "sl_arm", ["parameters", "density"], math.nan, ["parameters.density", "finite number", "nan"]),
+    ("inf_area", "sl_arm", ["parameters", "area"], math.inf, ["parameters.area", "finite number", "inf"]),
+    ("motion_not_list", "sl_arm", ["motion"], {"offset": 0.0, "amplitude": 1.0, "waveform": "sin"}, ["motion", "expected array"]),
+    ("unknown_model", "sl_arm", ["model"], "triple_link", ["model", "expected one of", "triple_link"]),
+    ("bad_waveform", "sl_arm", ["motion", 0, "waveform"], "tan", ["motion[0].waveform", "expected one of", "tan"]),
+    ("beta_count", "sl_arm", ["modes", "beta_l"], [1.875, 4.694], ["modes.beta_l", "expected 1 value", "got 2"]),
+    ("tr_two_modes", "tr_arm", ["modes", "count"], 2, ["modes.count", "1", "2"]),
+    ("rho_d_above_one", "config", ["studies", "single_link", "cases", "2pi", "rho_d"], 1.2, ["studies.single_link.cases.2pi.rho_d", "< 1", "1.2"]),
+    ("rho_d_zero", "config", ["studies", "single_link", "cases", "2pi", "rho_d"], 0.0, ["studies.single_link.cases.2pi.rho_d", "> 0", "0.0"]),
+    ("levels_decreasing", "config", ["studies", "single_link", "taguchi", "levels", "kp1"], [5.0, 1.0, 25.0], ["levels.kp1", "three increasing numbers", "[5.0, 1.0, 25.0]"]),
+    ("levels_two", "config", ["studies", "single_link", "taguchi", "levels", "kd1"], [0.5, 7.0], ["levels.kd1", "at least 3", "got 2"]),
+    ("levels_missing_gain", "config", ["studies", "single_link", "taguchi", "levels", "kd1"], _DELETE, ["levels", "one entry per gain", "kd1"]),
+    ("case_id_slash", "config", ["studies", "single_link", "cases", "2/pi"], {"omega_over_pi": 2, "rho_d": 0.3}, ["studies.single_link.cases", "^[a-z0-9_]+$", "2/pi"]),
+    ("study_id_upper", "config", ["studies", "Single"], {"arm": "config/arms/single_link.yaml", "cases": {"a": {"omega": 1.0, "rho_d": 0.3}}}, ["studies", "^[a-z0-9_]+$", "Single"]),
+    ("omega_string", "config", ["studies", "single_link", "cases", "2pi", "omega_over_pi"], "2", ["omega_over_pi", "expected number", "'2'"]),
+    ("omega_negative", "config", ["studies", "single_link", "cases", "2pi", "omega_over_pi"], -2, ["omega_over_pi", "> 0", "-2"]),
+    ("iterations_zero", "config", ["studies", "single_link", "taguchi", "iterations"], 0, ["taguchi.iterations", "> 0", "got 0"]),
+    ("case_typo", "config", ["studies", "single_link", "cases", "2pi", "rho_target"], 0.3, ["cases.2pi", "unknown key", "rho_target"]),
+    ("arm_missing_key", "config", ["studies", "single_link", "arm"], _DELETE, ["studies.single_link", "missing required key", "arm"]),
+    ("arm_file_absent", "config", ["studies", "single_link", "arm"], "config/arms/nonexistent.yaml", ["studies.single_link.arm", "existing arm file", "nonexistent.yaml"]),
+    ("cases_not_mapping", "config", ["studies", "single_link", "cases"], [{"omega": 1.0, "rho_d": 0.3}], ["studies.single_link.cases", "expected object"]),
+    ("figure_unknown_case", "config", ["studies", "single_link", "figures", "smoke_sl_tip", "cases"], ["4pi"], ["figures.smoke_sl_tip", "expected a case", "'4pi'"]),
+]
+
+
+def _write_inputs(tmp_path, which, path, value):
+    """Write a config and arm files with one mutation into tmp_path; return the config path."""
+    cfg = read_yaml(SMOKE)
+    arms = {"sl_arm": read_yaml(SL_ARM), "tr_arm": read_yaml(TR_ARM)}
+    target = cfg if which == "config" else arms[which]
+    _set(target, path, value if value is _DELETE else copy.deepcopy(value))
+    (tmp_path / "arms").mkdir()
+    for key, fname in (("sl_arm", "single_link.yaml"), ("tr_arm", "tr_manipulator.yaml")):
+        (tmp_path / "arms" / fname).write_text(yaml.safe_dump(arms[key], sort_keys=False))
+    for sid, arm in (("single_link", "single_link.yaml"), ("tr_manipulator", "tr_manipulator.yaml")):
+        st = cfg["studies"].get(sid)
+        if isinstance(st, dict) and st.get("arm", "").startswith("config/arms/") and "nonexistent" not in st["arm"]:
+            st["arm"] = str(tmp_path / "arms" / arm)
+    cfgfile = tmp_path / "config.yaml"
+    cfgfile.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return cfgfile
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_check_config_rejects(tmp_path, case):
+    _, which, path, value, needles = case
+    cfgfile = _write_inputs(tmp_path, which, path, value)
+    with pytest.raises(ConfigError) as exc:
+        check_config(read_yaml(cfgfile), source=str(cfgfile), root=ROOT)
+    msg = str(exc.value)
+    expected_file = "config.yaml" if which == "config" else ("single_link.yaml" if which == "sl_arm" else "tr_manipulator.yaml")
+    assert expected_file in msg
+    for needle in needles:
+        assert needle in msg, f"{needle!r} not in {msg!r}"
+
+
+def test_valid_smoke_config_passes():
+    arms = check_config(read_yaml(SMOKE), source=str(SMOKE), root=ROOT)
+    assert set(arms) == {"single_link", "tr_manipulator"}
+
+
+def _snakemake():
+    exe = Path(sys.executable).with_name("snakemake")
+    return str(exe) if exe.exists() else shutil.which("snakemake")
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_workflow_rejects_before_any_job(tmp_path, case):
+    _, which, path, value, needles = case
+    cfgfile = _write_inputs(tmp_path, which, path, value)
+    work = tmp_path / "work"
+    work.mkdir()
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    proc = subprocess.run(
+        [_snakemake(), "-s", str(ROOT / "Snakefile"), "-d", str(work), "--configfile", str(cfgfile), "-j1"],
+        capture_output=True, text=True, timeout=120, env=env,
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "invalid configuration" in out
+    for needle in needles:
+        assert needle in out
+    assert not (work / "results").exists()

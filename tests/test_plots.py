@@ -1,0 +1,365 @@
+"""Tests of flexstudy.plots on small synthetic tables (no ODE is integrated)."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib import colors as mcolors
+from matplotlib.figure import Figure
+
+from flexstudy import plots
+from flexstudy.errors import ConfigError
+
+FACTORS2 = ["kp1", "kd1"]
+FACTORS4 = ["kp1", "kp2", "kd1", "kd2"]
+
+
+# -- synthetic tables ------------------------------------------------------------
+def levels_table(factors=FACTORS2, iterations=3):
+    rows = []
+    for it in range(1, iterations + 1):
+        for n, f in enumerate(factors):
+            snr = [1.0 * it + n, 3.0 * it, 2.0 * it - n]
+            best = int(np.argmax(snr))
+            for lv in range(3):
+                rows.append({"iteration": it, "factor": f, "level": lv + 1, "value": (lv + 1) * (n + 1.0) / it,
+                             "mean_snr": snr[lv], "chosen": lv == best})
+    return pd.DataFrame(rows)
+
+
+def trials_table(factors=FACTORS2, iterations=3, rho_d=0.3):
+    rows = []
+    for it in range(1, iterations + 1):
+        for j in range(9):
+            rho = rho_d + (j + 1) * 10.0 ** (-it)
+            rec = {"iteration": it, "trial": j + 1}
+            rec.update({f: 1.0 + j + n for n, f in enumerate(factors)})
+            rec.update(rho_max=rho, snr=-20 * math.log10(abs(rho - rho_d)), liouville_residual=1e-12, steps=256)
+            rows.append(rec)
+    return pd.DataFrame(rows)
+
+
+def periodic_table(n=2, period=1.0, points=41):
+    t = np.linspace(0.0, period, points)
+    w = 2 * np.pi / period
+    d = {"t": t}
+    for i in range(1, n + 1):
+        d[f"y{i}"] = 0.01 * i * np.sin(w * t + i)
+    for i in range(1, n + 1):
+        d[f"dy{i}"] = 0.01 * i * w * np.cos(w * t + i)
+    for i in range(1, n + 1):
+        d[f"ddy{i}"] = -0.01 * i * w**2 * np.sin(w * t + i)
+    return pd.DataFrame(d)
+
+
+def inverse_table(actuators=1, period=1.0, points=41, amp=0.02):
+    t = np.linspace(0.0, period, points)
+    q = np.pi / 2 + np.pi / 2 * np.sin(2 * np.pi * t / period)
+    d = {"t": t, "x_E": 0.9 * np.cos(q + amp), "y_E": 0.9 * np.sin(q + amp),
+         "x_E_rigid": 0.9 * np.cos(q), "y_E_rigid": 0.9 * np.sin(q)}
+    d["d_e"] = np.hypot(d["x_E"] - d["x_E_rigid"], d["y_E"] - d["y_E_rigid"])
+    d["w_E"] = amp * np.sin(q)
+    for j in range(1, actuators + 1):
+        d[f"tau{j}"] = j * np.sin(2 * np.pi * t / period) + amp
+    for j in range(1, actuators + 1):
+        d[f"tau{j}_rigid"] = j * np.sin(2 * np.pi * t / period)
+    return pd.DataFrame(d)
+
+
+def transient_table(n=3, points=61):
+    t = np.linspace(0.0, 3.0, points)
+    d = {"t": t}
+    for i in range(1, n + 1):
+        d[f"y{i}"] = np.exp(-i * t) * np.cos(5 * t)
+    for i in range(1, n + 1):
+        d[f"dy{i}"] = np.gradient(d[f"y{i}"], t)
+    return pd.DataFrame(d)
+
+
+def map_table():
+    kp, kd = np.meshgrid(np.linspace(0.5, 40, 9), np.linspace(0.5, 30, 7), indexing="ij")
+    rho = 0.05 + 3.0 / (1.0 + kp) + 0.01 * kd
+    return pd.DataFrame({"kp1": kp.ravel(), "kd1": kd.ravel(), "rho_max": rho.ravel()})
+
+
+SL = plots.ARM_LABELS["single_link"]
+TR = plots.ARM_LABELS["tr_manipulator"]
+CASE = plots.case_label(2 * np.pi, {"kp1": 37.1617, "kd1": 29.241}, multiline=True)
+
+
+# -- checks ------------------------------------------------------------------------
+def panels(fig):
+    return [ax for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>"]
+
+
+def check_figure(fig):
+    """A Figure whose panels have quantity-and-unit labels and which has a legend."""
+    assert isinstance(fig, Figure)
+    axes = panels(fig)
+    assert axes
+    for ax in axes:
+        xs = [ax] + list(ax.get_shared_x_axes().get_siblings(ax))
+        ys = [ax] + list(ax.get_shared_y_axes().get_siblings(ax))
+        xlabel = next((a.get_xlabel() for a in xs if a.get_xlabel()), "")
+        ylabel = next((a.get_ylabel() for a in ys if a.get_ylabel()), "")
+        assert xlabel and ylabel, f"unlabelled axes {ax!r}"
+        assert "(" in ylabel and ylabel.rstrip().endswith(")"), f"no unit in {ylabel!r}"
+        assert "(" in xlabel and xlabel.rstrip().endswith(")"), f"no unit in {xlabel!r}"
+    assert fig.legends or any(ax.get_legend() for ax in fig.axes), "no legend"
+    assert fig.get_size_inches()[0] == pytest.approx(7.0)  # fixed width of the style
+    return fig
+
+
+def line_styles(fig):
+    out = {}
+    for ax in panels(fig):
+        for line in ax.get_lines():
+            if line.get_label() in (plots.FLEXIBLE["label"], plots.RIGID["label"]):
+                out.setdefault(line.get_label(), set()).add(
+                    (mcolors.to_hex(line.get_color()), line.get_linestyle()))
+    return out
+
+
+# -- figures -----------------------------------------------------------------------
+@pytest.mark.parametrize("factors", [FACTORS2, FACTORS4])
+def test_fig_mean_snr(factors):
+    fig = check_figure(plots.fig_mean_snr(levels_table(factors), iteration=2, case="Ω = 2π rad/s",
+                                          gain_units=TR["gain_units"]))
+    assert len(panels(fig)) == len(factors)
+    assert "iteration 2" in fig.get_suptitle() and "Ω = 2π rad/s" in fig.get_suptitle()
+    starred = [ln for ax in panels(fig) for ln in ax.get_lines() if ln.get_marker() == "*"]
+    assert len(starred) == len(factors) and all(len(ln.get_xdata()) == 1 for ln in starred)
+    assert list(starred[0].get_xdata()) == [2]  # the level with the largest mean SNR
+
+
+def test_fig_mean_snr_missing_iteration():
+    with pytest.raises(ConfigError, match="no iteration 9"):
+        plots.fig_mean_snr(levels_table(), iteration=9)
+
+
+@pytest.mark.parametrize("layout", ["grid", "overlay"])
+def test_fig_periodic_cases(layout):
+    cases = {CASE: periodic_table(period=1.0), "Ω = 6π rad/s": periodic_table(period=1 / 3)}
+    fig = check_figure(plots.fig_periodic(cases, SL["coord_labels"], SL["coord_units"], title="Fig. 3",
+                                          layout=layout))
+    assert len(panels(fig)) == (4 if layout == "grid" else 2)
+    ylabels = {ax.get_ylabel() for ax in panels(fig)}
+    assert r"$y_1 = \Delta q_a$ (rad)" in ylabels
+
+
+def test_fig_periodic_single_case_puts_case_in_title():
+    fig = check_figure(plots.fig_periodic({"Ω = π rad/s": periodic_table(3)}, TR["coord_labels"],
+                                          TR["coord_units"], quantity="dy"))
+    assert "Ω = π rad/s" in fig.get_suptitle()
+    assert {ax.get_ylabel() for ax in panels(fig)} == {r"$\dot{y}_{1}$ (m/s)", r"$\dot{y}_{2}$ (rad/s)",
+                                                       r"$\dot{y}_{3}$ (m/s)"}
+
+
+def test_fig_periodic_many_cases_wrap():
+    cases = {f"case {k}": periodic_table() for k in range(4)}
+    fig = check_figure(plots.fig_periodic(cases))  # default labels y_i (–)
+    assert len(panels(fig)) == 8
+
+
+def test_fig_periodic_label_count_mismatch():
+    with pytest.raises(ConfigError, match="2 of them but 3 label"):
+        plots.fig_periodic(periodic_table(2), TR["coord_labels"], TR["coord_units"])
+
+
+@pytest.mark.parametrize("error", [False, True])
+def test_fig_tip_path(error):
+    cases = {"Ω = 2π rad/s": inverse_table(amp=0.001), "Ω = 10π rad/s": inverse_table(amp=0.05)}
+    fig = check_figure(plots.fig_tip_path(cases, error=error))
+    paths = [ax for ax in panels(fig) if ax.get_xlabel().startswith("$x_E$")]
+    assert len(paths) == 2
+    assert all(ax.get_aspect() == 1.0 for ax in paths)
+    styles = line_styles(fig)
+    assert styles[plots.FLEXIBLE["label"]] == {(mcolors.to_hex("C0"), "-")}
+    assert styles[plots.RIGID["label"]] == {("#000000", "--")}
+
+
+def test_fig_tip_path_missing_column():
+    with pytest.raises(ConfigError, match="y_E_rigid"):
+        plots.fig_tip_path({"a": inverse_table().drop(columns="y_E_rigid")})
+
+
+def test_fig_torque_single_link_cases():
+    cases = {"Ω = 6π rad/s": inverse_table(), "Ω = 10π rad/s": inverse_table(amp=0.2)}
+    fig = check_figure(plots.fig_torque(cases, SL["force_labels"], SL["force_units"], title="Fig. 5"))
+    assert len(panels(fig)) == 2
+    assert [ax.get_title() for ax in panels(fig)] == ["(a) Ω = 6π rad/s", "(b) Ω = 10π rad/s"]
+    styles = line_styles(fig)
+    assert styles[plots.FLEXIBLE["label"]] == {(mcolors.to_hex("C0"), "-")}
+    assert styles[plots.RIGID["label"]] == {("#000000", "--")}
+
+
+def test_fig_torque_tr_actuators():
+    gains = {"kp1": 9.0838, "kp2": 0.1057, "kd1": 20.478, "kd2": 0.0026}
+    case = plots.case_label(np.pi, gains)
+    fig = check_figure(plots.fig_torque({case: inverse_table(2)}, TR["force_labels"], TR["force_units"]))
+    assert [ax.get_ylabel() for ax in panels(fig)] == ["$F$ (N)", r"$\tau$ (N·m)"]
+    assert case in fig.get_suptitle() and "$k_{d2}$ = 0.0026" in fig.get_suptitle()
+
+
+@pytest.mark.parametrize("velocities", [False, True])
+def test_fig_transient(velocities):
+    fig = check_figure(plots.fig_transient({"Ω = π rad/s": transient_table()}, TR["coord_labels"],
+                                           TR["coord_units"], velocities=velocities))
+    assert len(panels(fig)) == (6 if velocities else 3)
+
+
+def test_fig_transient_two_cases_with_velocities():
+    cases = {"Ω = π rad/s": transient_table(), "Ω = 2π rad/s": transient_table()}
+    check_figure(plots.fig_transient(cases, TR["coord_labels"], TR["coord_units"], velocities=True))
+
+
+@pytest.mark.parametrize("factors", [FACTORS2, FACTORS4])
+def test_fig_taguchi_convergence(factors):
+    trials = {"Ω = 2π rad/s": trials_table(factors), "Ω = 6π rad/s": trials_table(factors, rho_d=0.4)}
+    levels = {k: levels_table(factors) for k in trials}
+    fig = check_figure(plots.fig_taguchi_convergence(
+        trials, {"Ω = 2π rad/s": 0.3, "Ω = 6π rad/s": 0.4}, levels,
+        paper_gains={"Ω = 2π rad/s": dict.fromkeys(factors, 1.5)}, gain_units=TR["gain_units"]))
+    assert len(panels(fig)) == 2 + len(factors)
+    rho_ax = panels(fig)[0]
+    best = rho_ax.get_lines()[0].get_ydata()
+    assert np.allclose(best, [0.3 + 10.0 ** (-it) for it in (1, 2, 3)])  # trial 1 is best in every iteration
+
+
+def test_fig_taguchi_convergence_trials_only():
+    check_figure(plots.fig_taguchi_convergence(trials_table(), 0.3))
+
+
+def test_fig_stability_map():
+    levels = levels_table()
+    fig = check_figure(plots.fig_stability_map(
+        map_table(), rho_d=0.3, path=plots.taguchi_path(levels),
+        marks={"paper": (37.16, 29.24), "this study": (37.12, 29.20)}, case="Ω = 2π rad/s",
+        gain_units=SL["gain_units"]))
+    assert panels(fig)[0].get_xlabel() == "$k_{p1}$ (N·m/rad)"
+    assert len(fig.axes) == 2  # the map and its colour bar
+
+
+def test_taguchi_path():
+    path = plots.taguchi_path(levels_table())
+    assert path.shape == (3, 2)
+    assert np.allclose(path[:, 0], [2.0, 1.0, 2 / 3])
+
+
+def test_style_is_scoped():
+    before = dict(matplotlib.rcParams)
+    plots.fig_periodic(periodic_table())
+    assert dict(matplotlib.rcParams) == before
+
+
+# -- labels --------------------------------------------------------------------------
+def test_case_label():
+    assert plots.case_label(2 * np.pi) == "Ω = 2π rad/s"
+    assert plots.case_label(np.pi, rho_d=0.4) == r"Ω = π rad/s, $\rho_d$ = 0.4"
+    assert plots.case_label(np.pi / 2) == "Ω = π/2 rad/s"
+    assert plots.case_label(3.0) == "Ω = 3 rad/s"
+    assert plots.case_label(10 * np.pi, {"kp1": 20.1903, "kd1": 5.4368}, multiline=True) == \
+        "Ω = 10π rad/s\n$k_{p1}$ = 20.19, $k_{d1}$ = 5.437"
+
+
+def test_case_label_from_gains():
+    gains = pd.DataFrame([{"case": "pi", "omega": np.pi, "rho_d": 0.4, "kp1": 9.0838, "kp2": 0.1057,
+                           "kd1": 20.478, "kd2": 0.0026, "rho_max": 0.4, "iterations": 60, "converged": True}])
+    assert plots.case_label_from_gains(gains, rho_d=True) == (
+        r"Ω = π rad/s, $\rho_d$ = 0.4, $k_{p1}$ = 9.084, $k_{p2}$ = 0.1057, $k_{d1}$ = 20.48, $k_{d2}$ = 0.0026")
+
+
+def test_input_type_checked():
+    with pytest.raises(ConfigError):
+        plots.fig_torque({})
+    with pytest.raises(ConfigError):
+        plots.fig_torque({"a": [1, 2, 3]})
+
+
+# -- output --------------------------------------------------------------------------
+def test_save_is_deterministic(tmp_path):
+    def make():
+        return plots.fig_torque({"Ω = 6π rad/s": inverse_table(), "Ω = 10π rad/s": inverse_table(amp=0.2)},
+                                SL["force_labels"], SL["force_units"])
+
+    a = plots.save(make(), tmp_path / "a.png")
+    b = plots.save(make(), tmp_path / "sub" / "b.png")
+    data = a.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert data == b.read_bytes()
+    assert b"Software" not in data and b"matplotlib" not in data.lower()
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a.png", "b.png", "sub"]  # no temporary left over
+
+
+def test_save_same_figure_twice(tmp_path):
+    fig = plots.fig_mean_snr(levels_table())
+    a = plots.save(fig, tmp_path / "a.png")
+    b = plots.save(fig, tmp_path / "b.png")
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_save_fixed_size(tmp_path):
+    import struct
+
+    data = plots.save(plots.fig_transient(transient_table()), tmp_path / "t.png").read_bytes()
+    width, _height = struct.unpack(">II", data[16:24])
+    assert width == round(7.0 * plots.DPI)
+
+
+# -- pipeline dispatch -----------------------------------------------------------------
+def gains_row(case, omega, rho_d, gains):
+    return pd.DataFrame([{"case": case, "omega": omega, "rho_d": rho_d, **gains, "rho_max": rho_d,
+                          "distance": 0.0, "iterations": 3, "converged": True, "taguchi_kp1": 1.0}])
+
+
+@pytest.mark.parametrize("kind, arm_kind, tables", [
+    ("mean_snr", "single_link", {"taguchi_levels": {"2pi": levels_table()}}),
+    ("periodic", "single_link", {"periodic": {"2pi": periodic_table(2), "6pi": periodic_table(2, 1 / 3)}}),
+    ("periodic", "single_link", {"periodic": {"2pi": periodic_table(3)}}),  # two modes
+    ("periodic", "tr_manipulator", {"periodic": {"1pi": periodic_table(3, 2.0)}}),
+    ("tip_path", "single_link", {"inverse": {"2pi": inverse_table(), "10pi": inverse_table(amp=0.1)}}),
+    ("torque", "tr_manipulator", {"inverse": {"1pi": inverse_table(2)}}),
+    ("torque", "new_arm", {"inverse": {"a": inverse_table(3)}}),
+    ("transient", "tr_manipulator", {"transient": {"1pi": transient_table()},
+                                     "gains": {"1pi": gains_row("1pi", np.pi, 0.4, dict.fromkeys(FACTORS4, 1.0))}}),
+    ("convergence", "single_link", {
+        "taguchi": {"2pi": trials_table(), "4pi": trials_table(rho_d=0.4)},
+        "taguchi_levels": {"2pi": levels_table(), "4pi": levels_table()},
+        "gains": {"2pi": gains_row("2pi", 2 * np.pi, 0.3, {"kp1": 2.0, "kd1": 3.0}),
+                  "4pi": gains_row("4pi", 4 * np.pi, 0.4, {"kp1": 2.0, "kd1": 3.0})}}),
+])
+def test_make_figure(kind, arm_kind, tables):
+    fig = check_figure(plots.make_figure(kind, arm_kind, tables, title="caption"))
+    assert fig.get_suptitle().startswith("caption")
+
+
+def test_make_figure_labels_from_case_ids_and_gains():
+    fig = plots.make_figure("transient", "tr_manipulator", {
+        "transient": {"1pi": transient_table()},
+        "gains": {"1pi": gains_row("1pi", np.pi, 0.4, dict(zip(FACTORS4, [9.0838, 0.1057, 20.478, 0.0026])))}})
+    assert "Ω = π rad/s" in fig.get_suptitle() and "$k_{p2}$ = 0.1057" in fig.get_suptitle()
+    fig = plots.make_figure("torque", "single_link", {"inverse": {"6pi": inverse_table(), "10pi": inverse_table()}})
+    assert [ax.get_title() for ax in panels(fig)] == ["(a) Ω = 6π rad/s", "(b) Ω = 10π rad/s"]
+
+
+def test_make_figure_errors():
+    with pytest.raises(ConfigError, match="needs the `inverse` tables"):
+        plots.make_figure("torque", "single_link", {"periodic": {"2pi": periodic_table()}})
+    with pytest.raises(ConfigError, match="unknown figure kind"):
+        plots.make_figure("bode", "single_link", {})
+    with pytest.raises(ConfigError, match="one case"):
+        plots.make_figure("mean_snr", "single_link", {"taguchi_levels": {"a": levels_table(), "b": levels_table()}})
+
+
+def test_arm_labels():
+    assert plots.arm_labels("single_link", 2) == plots.ARM_LABELS["single_link"]
+    three = plots.arm_labels("single_link", 3)
+    assert three["coord_labels"][1:] == ["$y_{2} = q_{e1}$", "$y_{3} = q_{e2}$"]
+    assert three["coord_units"] == ["rad", "m", "m"]
+    assert plots.arm_labels("unknown")["coord_labels"] is None
+    three["coord_units"].append("x")  # a copy: the preset is untouched
+    assert plots.ARM_LABELS["single_link"]["coord_units"] == ["rad", "m"]

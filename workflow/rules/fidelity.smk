@@ -1,0 +1,5 @@
+# fidelity rules (being written)
+
+
+def fidelity_targets():
+    return []

@@ -1,0 +1,5 @@
+# maps rules (being written)
+
+
+def maps_targets():
+    return []

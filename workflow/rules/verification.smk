@@ -1,0 +1,5 @@
+# verification rules (being written)
+
+
+def verification_targets():
+    return []
