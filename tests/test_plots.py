@@ -293,6 +293,7 @@ def test_save_is_deterministic(tmp_path):
     assert data == b.read_bytes()
     assert b"Software" not in data and b"matplotlib" not in data.lower()
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["a.png", "b.png", "sub"]  # no temporary left over
+    assert a.stat().st_mode & 0o777 == 0o644
 
 
 def test_save_same_figure_twice(tmp_path):

@@ -50,15 +50,15 @@ def smoke_run(tmp_path_factory):
 
 
 def test_lint_is_clean(tmp_path):
-    proc = subprocess.run(_snakemake_cmd(ROOT, ROOT / "config" / "config.yaml", "--lint"),
-                          capture_output=True, text=True, timeout=120, env=_env(), cwd=ROOT)
+    exe = _snakemake_cmd(ROOT)[0]
+    proc = subprocess.run([exe, "--lint", "--nolock"], capture_output=True, text=True, timeout=120, env=_env(), cwd=ROOT)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert "Congratulations" in out or out.strip() == "", out
 
 
 def test_full_config_dry_run_lists_every_stage(tmp_path):
-    out = _run(ROOT, "-n", "-j2", "--forceall", configfile=ROOT / "config" / "config.yaml")
+    out = _run(tmp_path, "-n", "-j2", configfile=ROOT / "config" / "config.yaml")
     for rule in ("modal_constants", "taguchi", "floquet", "periodic", "inverse", "transient", "table", "figure"):
         assert rule in out
 
@@ -149,6 +149,9 @@ def test_interrupted_run_resumes_to_identical_results(smoke_run, tmp_path, sig):
             pq.read_metadata(p)
         except Exception:  # a truncated file must not exist under a final name
             pytest.fail(f"truncated parquet left behind: {p}")
+    if sig == signal.SIGKILL:
+        # a killed Snakemake cannot release its lock; the documented recovery is --unlock
+        _run(tmp_path, "--unlock")
     _run(tmp_path, "-j2", "--rerun-incomplete")
     assert _digests(tmp_path) == _digests(smoke_run)
 

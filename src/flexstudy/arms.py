@@ -18,7 +18,7 @@ from .modes import modal_constants
 from .motion import HarmonicLaw
 from .validation import load_schema, validate
 
-__all__ = ["load_arm", "arm_from_dict", "read_yaml", "NUMERICS_DEFAULTS"]
+__all__ = ["load_arm", "arm_from_dict", "read_yaml", "NUMERICS_DEFAULTS", "OPTIONS_DEFAULTS"]
 
 NUMERICS_DEFAULTS = {
     "method": "magnus4",
@@ -28,6 +28,8 @@ NUMERICS_DEFAULTS = {
     "periodic_substeps": 64,
 }
 _PARAM_DEFAULTS = {"gravity": 9.81, "payload_mass": 0.0}
+#: model options of the single-link arm (arm file ``options``); all false is the paper's model
+OPTIONS_DEFAULTS = {"geometric_stiffness": False, "foreshortening": False}
 
 
 class YamlLoader(yaml.SafeLoader):
@@ -98,7 +100,9 @@ def arm_from_dict(data: dict, source: str = "<dict>"):
     mc = modal_constants(params["length"], count, beta_l)
     laws = [HarmonicLaw(float(m["offset"]), float(m["amplitude"]), m["waveform"]) for m in data["motion"]]
     numerics = {**NUMERICS_DEFAULTS, **data.get("numerics", {})}
-    return cls(name=data["name"], params=params, modes=mc, laws=laws, numerics=numerics, source=source)
+    options = {**OPTIONS_DEFAULTS, **data.get("options", {})} if cls.kind == "single_link" else {}
+    return cls(name=data["name"], params=params, modes=mc, laws=laws, numerics=numerics, source=source,
+               options=options)
 
 
 def load_arm(path):

@@ -120,7 +120,6 @@ ARM_LABELS = {
 }
 
 
-
 def arm_labels(arm_kind: str | None, n_coords: int | None = None) -> dict:
     """Axis labels and units of an arm kind, fitted to its number of coordinates.
 
@@ -834,6 +833,7 @@ def fig_taguchi_convergence(trials, rho_d, levels=None, title: str | None = None
         for col in range(2):
             visible = [axes[r, col] for r in range(nrows) if axes[r, col].get_visible()]
             visible[-1].set_xlabel("iteration (–)")
+            visible[-1].xaxis.set_major_locator(MaxNLocator(integer=True))
             visible[-1].tick_params(labelbottom=True)
         handles.append(_proxy({"color": "0.3", "linestyle": ":"}, label=r"target $\rho_d$"
                               + (" / paper's gains" if paper_gains else "")))
@@ -1070,6 +1070,7 @@ def save(fig: Figure, path, dpi: int = DPI) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh, style_context():
             fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

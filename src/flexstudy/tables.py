@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-__all__ = ["build_table", "to_markdown"]
+__all__ = ["build_table", "to_markdown", "to_html"]
 
 
 def _rel(ours, paper):
@@ -161,3 +161,10 @@ def to_markdown(df: pd.DataFrame, title: str = "") -> str:
     for row in df.itertuples(index=False):
         lines.append("| " + " | ".join(fmt(v) for v in row) + " |")
     return "\n".join(lines) + "\n"
+
+
+def to_html(df: pd.DataFrame, title: str = "") -> str:
+    """A self-contained HTML rendering of a table (for the Snakemake report)."""
+    body = df.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.6g}", border=0)
+    head = f"<h3>{title}</h3>\n" if title else ""
+    return f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{title}</title></head>\n<body>\n{head}{body}\n</body></html>\n"

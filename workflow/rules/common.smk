@@ -76,7 +76,7 @@ def all_targets():
             if has_transient(sid, cid):
                 out.append(f"results/{sid}/transient/{cid}.parquet")
         for name in st.get("tables", {}):
-            out += [f"results/tables/{name}.parquet", f"results/tables/{name}.md"]
+            out += [f"results/tables/{name}.{ext}" for ext in ("parquet", "md", "html")]
         for name in st.get("figures", {}):
             out.append(f"results/figures/{name}.png")
     return out
@@ -116,8 +116,8 @@ def figure_inputs(w):
     sid, spec = study_of("figures", w.figure)
     kind, cases = spec["kind"], spec["cases"]
     stage = {"mean_snr": ["taguchi_levels"], "periodic": ["periodic"], "tip_path": ["inverse"],
-             "torque": ["inverse"], "convergence": ["taguchi_levels", "taguchi", "gains"],
-             "transient": ["transient", "gains"]}[kind]
+             "torque": ["inverse"], "convergence": ["taguchi_levels", "taguchi"],
+             "transient": ["transient"]}[kind] + ["gains"]
     return {s: [f"results/{sid}/{s}/{c}.parquet" for c in cases] for s in stage}
 
 

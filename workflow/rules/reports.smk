@@ -7,6 +7,12 @@ rule table:
     output:
         parquet="results/tables/{table}.parquet",
         markdown="results/tables/{table}.md",
+        html=report(
+            "results/tables/{table}.html",
+            caption="../report/table.rst",
+            category="Tables",
+            subcategory=lambda w: study_of("tables", w.table)[0],
+        ),
     params:
         table=table_params,
     log:

@@ -2,7 +2,7 @@
 
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.reference import PAPERS
-from flexstudy.tables import build_table, to_markdown
+from flexstudy.tables import build_table, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -20,3 +20,4 @@ table = build_table(spec["kind"], inputs, PAPERS.get(p["reference"]), spec)
 log.info("%s:\n%s", sm.wildcards.table, table.to_string())
 write_parquet(table, sm.output.parquet, metadata={"study": p["study"], "kind": spec["kind"], "reference": p["reference"]})
 write_text(to_markdown(table, spec.get("caption", sm.wildcards.table)), sm.output.markdown)
+write_text(to_html(table, spec.get("caption", sm.wildcards.table)), sm.output.html)

@@ -79,6 +79,8 @@ class SingleLinkArm(ArmModel):
         M[:, 0, 1:] = m_ae
         M[:, 1:, 0] = m_ae
         M[:, 1:, 1:] = m_ee
+        if self.geometric_stiffness_on:  # foreshortening pulls the link's mass towards O
+            M[:, 0, 0] -= np.einsum("ti,ij,tj->t", qe, self.axial_force_matrices[0], qe)
         return M
 
     def bias(self, q, qd):
@@ -102,7 +104,36 @@ class SingleLinkArm(ArmModel):
             + ei * qe @ md.k_star
             + g * np.cos(qa)[:, None] * gvec
         )
+        if self.geometric_stiffness_on:
+            gc, gg, _ = self.axial_force_matrices
+            b[:, 0] += (-2.0 * qad * np.einsum("ti,ij,tj->t", qe, gc, qed)
+                        - 0.5 * g * np.cos(qa) * np.einsum("ti,ij,tj->t", qe, gg, qe))
+            b[:, 1:] += np.einsum("tij,tj->ti", self.geometric_stiffness(qa, qad), qe)
         return b
+
+    def potential(self, q):
+        """Potential energy (J) of eq. (9): gravity plus strain energy, shape (nt,).
+
+        .. math::
+            V = m_E g(l\\sin q_a + w_E\\cos q_a) + \\tfrac12 m_{OE} g l\\sin q_a
+                + \\mu g\\cos q_a\\, C^T q_e + \\tfrac12 EI\\, q_e^T k^* q_e,
+
+        whose gradient is the gravity and elastic part of :meth:`bias` (zero at the
+        horizontal, undeformed link).
+        """
+        q = np.atleast_2d(q)
+        p, mu, l, m_oe = self._consts()
+        md = self.modes
+        g, me, ei = p["gravity"], p["payload_mass"], p["youngs_modulus"] * p["second_moment"]
+        qa, qe = q[:, 0], q[:, 1:]
+        we = qe @ md.X_tip
+        return (
+            me * g * (l * np.sin(qa) + we * np.cos(qa))
+            + 0.5 * m_oe * g * l * np.sin(qa)
+            + mu * g * np.cos(qa) * (qe @ md.C)
+            + 0.5 * ei * np.einsum("ti,ij,tj->t", qe, md.k_star, qe)
+            + self._foreshortening_potential(qa, qe)
+        )
 
     def linear_matrices(self, t, omega: float):
         """Linearized matrices of eqs. (32)-(35), for N modes.
@@ -132,14 +163,73 @@ class SingleLinkArm(ArmModel):
         K[:, 0, 1:] = -g * np.sin(qa)[:, None] * gvec
         K[:, 1:, 0] = K[:, 0, 1:]
         K[:, 1:, 1:] = ei * md.k_star - (qad**2)[:, None, None] * m_ee
+        if self.geometric_stiffness_on:
+            K[:, 1:, 1:] += self.geometric_stiffness(qa, qad)
         h = np.zeros((nt, n))
         h[:, 1:] = -g * np.cos(qa)[:, None] * gvec - qadd[:, None] * m_ae
         return M, C, K, h
 
     def tip(self, q):
-        """Tip position, eqs. (62)-(63)."""
+        """Tip position, eqs. (62)-(63); with option ``foreshortening`` the tip sits at
+        :math:`l + u_E` along the link, :math:`u_E = -\\tfrac12 q_e^T S q_e`."""
         q = np.atleast_2d(q)
         l = self.params["length"]
         qa = q[:, 0]
         we = self.mode_tip_deflection(q)
+        if self.foreshortening_on:
+            qe = q[:, 1:]
+            l = l - 0.5 * np.einsum("ti,ij,tj->t", qe, self.axial_force_matrices[2], qe)
         return l * np.cos(qa) - we * np.sin(qa), l * np.sin(qa) + we * np.cos(qa)
+
+    # -- model options (arm file `options`; all false: the paper's model) ---------------
+    #
+    # An inextensible link whose points deflect by w(x) also move towards O by the
+    # foreshortening u(x) = -1/2 int_0^x w'^2 dxi, which eq. (1) drops.  Kept to second order
+    # in q_e, it adds to the kinetic energy  mu qa'^2 int x u dx + m_E l qa'^2 u(l)
+    #   = -1/2 qa'^2 q_e^T G_c q_e,  G_c = mu int (l^2 - x^2)/2 X'X'^T dx + m_E l S,
+    # and to the potential  g sin(qa) (mu int u dx + m_E u(l)) = -1/2 g sin(qa) q_e^T G_g q_e,
+    #   G_g = mu int (l - x) X'X'^T dx + m_E S,  S = int X'X'^T dx,
+    # i.e. the potential 1/2 int N w'^2 dx of the axial force of the rigid motion
+    # N(x) = mu qa'^2 (l^2 - x^2)/2 + m_E l qa'^2 - g sin(qa) (mu (l - x) + m_E)
+    # (centrifugal tension, tangential gravity; the tangential inertia qa'' does not load
+    # axially).  Lagrange's equations then add  K_g q_e = (qa'^2 G_c - g sin qa G_g) q_e  to
+    # the elastic rows,  -q_e^T G_c q_e  to M_aa and  -2 qa' q_e^T G_c q_e' - 1/2 g cos qa
+    # q_e^T G_g q_e  to the hub row; about q_e = 0 only K_ee changes, by K_g(t).
+    @property
+    def geometric_stiffness_on(self) -> bool:
+        """Option ``geometric_stiffness``: the axial force of the rigid motion stiffens the link."""
+        return bool((self.options or {}).get("geometric_stiffness", False))
+
+    @property
+    def foreshortening_on(self) -> bool:
+        """Option ``foreshortening``: second-order foreshortening in the tip position."""
+        return bool((self.options or {}).get("foreshortening", False))
+
+    @property
+    def axial_force_matrices(self):
+        """:math:`G_c` (kg), :math:`G_g` (kg/m) and :math:`S = \\int X'X'^T dx` (1/m), each (N, N).
+
+        :math:`K_g = \\dot q_a^2 G_c - g\\sin q_a\\, G_g` (see the comment above).
+        """
+        cached = self.__dict__.get("_axial_force_matrices")
+        if cached is None:
+            p, mu, l, _ = self._consts()
+            me, md = p["payload_mass"], self.modes
+            s = md.weighted_slope_products(lambda x: np.ones_like(x))
+            gc = mu * md.weighted_slope_products(lambda x: 0.5 * (l**2 - x**2)) + me * l * s
+            gg = mu * md.weighted_slope_products(lambda x: l - x) + me * s
+            cached = self.__dict__["_axial_force_matrices"] = (gc, gg, s)
+        return cached
+
+    def geometric_stiffness(self, qa, qad):
+        """Geometric stiffness :math:`K_g = \\int_0^l N X'X'^T dx` (N/m), shape (nt, N, N)."""
+        gc, gg, _ = self.axial_force_matrices
+        qa, qad = np.atleast_1d(qa), np.atleast_1d(qad)
+        return (qad**2)[:, None, None] * gc - (self.params["gravity"] * np.sin(qa))[:, None, None] * gg
+
+    def _foreshortening_potential(self, qa, qe):
+        """Gravity potential of the foreshortening, :math:`-\\tfrac12 g\\sin q_a\\, q_e^T G_g q_e` (0 unless ``geometric_stiffness``)."""
+        if not self.geometric_stiffness_on:
+            return 0.0
+        gg = self.axial_force_matrices[1]
+        return -0.5 * self.params["gravity"] * np.sin(qa) * np.einsum("ti,ij,tj->t", qe, gg, qe)

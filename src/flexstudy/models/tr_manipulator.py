@@ -107,6 +107,21 @@ class TRManipulatorArm(ArmModel):
         b[:, 2] = -nu * qe * q2d**2 + eik * qe + g * c * cs
         return b
 
+    def potential(self, q):
+        """Potential energy (J): gravity plus strain energy, shape (nt,).
+
+        .. math::
+            V = m_t g q_{a1} + g(S\\sin q_{a2} + c\\, q_e\\cos q_{a2}) + \\tfrac12 EIk^*_{11} q_e^2,
+
+        whose gradient is the gravity and elastic part of :meth:`bias` (zero at
+        :math:`q = 0`).
+        """
+        q = np.atleast_2d(q)
+        g = self.params["gravity"]
+        mt, s, c, d, nu, j, eik = self.constants()
+        q1, q2, qe = q[:, 0], q[:, 1], q[:, 2]
+        return mt * g * q1 + g * (s * np.sin(q2) + c * qe * np.cos(q2)) + 0.5 * eik * qe**2
+
     def linear_matrices(self, t, omega: float):
         """Linearized matrices of eqs. (6)-(9), with the joint drag in :math:`C_L`."""
         p = self.params
