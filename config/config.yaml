@@ -32,7 +32,7 @@ studies:
       fig3_periodic: {kind: periodic, cases: [2pi, 6pi, 10pi], caption: "Fig. 3: periodic perturbations y1, y2"}
       fig4_tip_path: {kind: tip_path, cases: [2pi, 6pi, 10pi], caption: "Fig. 4: tip path, flexible vs rigid"}
       fig5_torque: {kind: torque, cases: [6pi, 10pi], caption: "Fig. 5: hub torque, flexible vs rigid"}
-      single_link_taguchi_convergence: {kind: convergence, cases: [2pi, 4pi, 6pi, 8pi, 10pi, 12pi]}
+      single_link_taguchi_convergence: {kind: convergence, cases: [2pi, 4pi, 6pi, 8pi, 10pi, 12pi], caption: "Single-link: convergence of the iterated Taguchi design"}
 
   tr_manipulator:
     arm: config/arms/tr_manipulator.yaml
@@ -81,4 +81,4 @@ studies:
       fig13_tr_forces_1pi: {kind: torque, cases: [1pi], caption: "T-R Fig. 13: F and tau, flexible vs rigid, Omega = pi"}
       fig14_tr_forces_2pi: {kind: torque, cases: [2pi], caption: "T-R Fig. 14: F and tau, flexible vs rigid, Omega = 2 pi"}
       fig15_tr_forces_4pi: {kind: torque, cases: [4pi], caption: "T-R Fig. 15: F and tau, flexible vs rigid, Omega = 4 pi"}
-      tr_taguchi_convergence: {kind: convergence, cases: [1pi, 2pi, 4pi, 8pi, 9pi]}
+      tr_taguchi_convergence: {kind: convergence, cases: [1pi, 2pi, 4pi, 8pi, 9pi], caption: "T-R: convergence of the iterated Taguchi design (4pi, 8pi stall; refined by Nelder-Mead)"}

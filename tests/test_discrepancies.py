@@ -95,6 +95,13 @@ def test_liouville_bound_holds_for_us_and_fails_for_table2_at_pi(tr_arm):
     assert row["paper_product"] > 1.0
 
 
+def test_table2_products_imply_a_negative_or_tiny_revolute_drag(tr_arm):
+    df = D.uncontrolled_liouville(tr_arm).set_index("omega_over_pi")
+    assert df.loc[1.0, "paper_implied_drag_2"] < 0 and df.loc[8.0, "paper_implied_drag_2"] < 0
+    assert 0 < df.loc[2.0, "paper_implied_drag_2"] < 1e-5 and 0 < df.loc[4.0, "paper_implied_drag_2"] < 1e-5
+    assert np.all(df["abs_det_phi"] <= 1.0)
+
+
 @pytest.mark.parametrize("name", ["as_implemented", "sine_law", "no_joint_drag"])
 @pytest.mark.parametrize("k", [1, 2, 4, 8])
 def test_gyroscopic_trace_integrates_to_zero(tr_arm, name, k):

@@ -1,9 +1,9 @@
 """Evidence for where flexstudy and the T-R paper (Khang & Dat, 2022) disagree, and why.
 
-Every function returns a tidy :class:`pandas.DataFrame` computed by the library's own
-engine (:func:`flexstudy.floquet`), with the paper's printed numbers beside ours in
-``paper_*`` columns. The printed numbers come from :mod:`flexstudy.reference` and are
-used as reference columns only, never as results of ours. ``docs/tr_discrepancies.md``
+The evidence functions return tidy :class:`pandas.DataFrame` s computed by the library's
+own engine (:func:`flexstudy.floquet`), with the paper's printed numbers beside ours in
+``paper_*`` columns. The printed numbers come from :mod:`flexstudy.reference` (plus the
+printed rho_d of Table 7) and are used as reference columns only, never as results of ours. ``docs/tr_discrepancies.md``
 discusses the numbers.
 
 * :func:`tr_model_variants`: Table 4 (first L9 iteration at :math:`\\Omega = \\pi`) for

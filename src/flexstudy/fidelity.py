@@ -255,9 +255,11 @@ def fig_mode_convergence(table: pd.DataFrame, title: str | None = None):
                   (axes[1, 0], "w_E_amplitude", r"max $|w_E|$ (m)"),
                   (axes[1, 1], "dtau1_amplitude", r"max $|\tau_1 - \tau_1^R|$ (N m)")]
         for ax, q, lab in panels:
-            for case, sub in table.groupby("case", sort=False):
+            many = table["study"].nunique() > 1 if "study" in table else False
+            for (study, case), sub in table.groupby(["study", "case"] if "study" in table else ["case", "case"],
+                                                    sort=False):
                 om = float(sub["omega"].iloc[0])
-                ax.plot(sub["n_modes"], sub[q], marker="o", label=f"Ω = {om / np.pi:g}π")
+                ax.plot(sub["n_modes"], sub[q], marker="o", label=(f"{study}: " if many else "") + f"Ω = {om / np.pi:g}π")
             ax.set_ylabel(lab)
             if q != "rho_max":
                 ax.set_yscale("log")

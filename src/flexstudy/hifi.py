@@ -126,7 +126,7 @@ def _build(arm, omega: float, gains: dict, elements: int):
 
 
 def hifi_response(arm, omega: float, gains: dict, elements: int = 16, steps_per_period: int = 4000,
-                  max_periods: int = 40, min_periods: int = 6, tol: float = 1e-7, points: int | None = None,
+                  max_periods: int = 60, min_periods: int = 6, tol: float = 1e-6, points: int | None = None,
                   spectral_radius: float = 0.8, logger=None):
     """Periodic closed-loop response of the ANCF model of a single-link arm.
 

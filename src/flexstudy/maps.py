@@ -60,6 +60,12 @@ DEFAULT_MAX_BYTES = 512 * 2**20
 #: Live stacks of shape (steps, B, m, m) at the peak of a chunk (nodes, exponents, Taylor powers).
 _LIVE_STACKS = 12
 
+#: Magnus steps per block of the fast engine (a power of 2; the engine's step counts are multiples of 64).
+_BLOCK = 64
+
+#: Bytes of one (block steps, B, m, m) stack of the fast engine: an eighth of a per-core L2 cache.
+_CACHE_BYTES = 2**18
+
 #: Samples per period of the step-count rule (as :func:`flexstudy.floquet.required_steps`).
 _SAMPLES = 64
 
@@ -67,57 +73,77 @@ _SAMPLES = 64
 # 2^-53 * exp(-v) <= 2^-53 * ||e^A||_F for ||A||_F = v <= 0.75 (4.7e-17 at v = 0.75)
 _TAYLOR_THETA = 0.75
 _TAYLOR_C = np.array([1.0 / math.factorial(k) for k in range(17)])
+_TAYLOR_PS = np.array([[_TAYLOR_C[4 * j + i] for i in (1, 2, 3)] for j in range(4)])
 
 
-def _add_identity(a: np.ndarray, c: float) -> np.ndarray:
-    """``a += c * I`` for a stack of square matrices (in place)."""
-    np.einsum("...ii->...i", a)[...] += c
-    return a
+class _Workspace:
+    """Reusable scratch arrays by name and shape (fresh large arrays cost page faults on every call)."""
+
+    def __init__(self):
+        self._bufs = {}
+
+    def get(self, name: str, shape: tuple) -> np.ndarray:
+        buf = self._bufs.get(name)
+        if buf is None or buf.shape != shape:
+            buf = self._bufs[name] = np.empty(shape)
+        return buf
 
 
-def _expm_taylor(a: np.ndarray) -> np.ndarray:
-    """Exponentials of a stack of small matrices; ``a`` (.., m, m) is overwritten.
+def _expm_taylor(a: np.ndarray, work: _Workspace | None = None) -> np.ndarray:
+    """Exponentials of a stack of real matrices ``a`` (..., m, m); returns a new array.
 
     Degree-16 Taylor polynomial evaluated by Paterson-Stockmeyer with
     :math:`A^2, A^3, A^4` (six products), after scaling each matrix by
     :math:`2^{-s}` (exact) so that its Frobenius norm is at most 0.75, then
-    :math:`s` squarings.  For :math:`\\|A\\|_F = \\nu \\le 0.75` the truncation error
+    :math:`s` squarings (the matrices are sorted by :math:`s`, so that every
+    squaring acts on a contiguous tail of the stack).  For
+    :math:`\\|A\\|_F = \\nu \\le 0.75` the truncation error
     :math:`\\sum_{k>16}\\nu^k/k!` is below :math:`2^{-53}e^{-\\nu} \\le 2^{-53}\\|e^A\\|_F`.
+    The result of a matrix does not depend on the other matrices of the stack.
     """
+    work = work or _Workspace()
     shape = a.shape
     m = shape[-1]
-    a = a.reshape(-1, m, m)
+    a = np.asarray(a, dtype=float).reshape(-1, m, m)
+    n = a.shape[0]
     nu = np.sqrt(np.einsum("nij,nij->n", a, a))
     with np.errstate(divide="ignore"):
         s = np.maximum(0, np.ceil(np.log2(nu / _TAYLOR_THETA))).astype(int)
-    smax = int(s.max()) if s.size else 0
+    smax = int(s.max()) if n else 0
+    pw = work.get("pw", (3, n, m, m))  # A, A^2, A^3 (sorted by s)
     if smax:
-        a *= np.ldexp(1.0, -s)[:, None, None]
-    c = _TAYLOR_C
-    a2 = a @ a
-    a3 = a2 @ a
-    a4 = a2 @ a2
-
-    def block(j):
-        b = c[4 * j + 1] * a
-        b += c[4 * j + 2] * a2
-        b += c[4 * j + 3] * a3
-        return _add_identity(b, c[4 * j])
-
-    p = c[16] * a4
-    p += block(3)
+        order = np.argsort(s, kind="stable")
+        s = s[order]
+        np.take(a, order, axis=0, out=pw[0])
+        pw[0] *= np.ldexp(1.0, -s)[:, None, None]
+    else:
+        pw[0] = a
+    a1 = pw[0]
+    np.matmul(a1, a1, out=pw[1])
+    np.matmul(pw[1], a1, out=pw[2])
+    a4 = np.matmul(pw[1], pw[1], out=work.get("a4", (n, m, m)))
+    # the four Paterson-Stockmeyer blocks sum_i c_{4j+i} A^i (i = 1..3) in one small matrix product
+    blocks = work.get("blocks", (4, n, m, m))
+    np.matmul(_TAYLOR_PS, pw.reshape(3, -1), out=blocks.reshape(4, -1))
+    np.einsum("jnii->jni", blocks)[...] += _TAYLOR_C[0:16:4][:, None, None]
+    p = np.multiply(a4, _TAYLOR_C[16], out=work.get("p", (n, m, m)))
+    p += blocks[3]
+    q = work.get("q", (n, m, m))
     for j in (2, 1, 0):
-        p = p @ a4
-        p += block(j)
+        np.matmul(p, a4, out=q)
+        q += blocks[j]
+        p, q = q, p
+    out = np.empty((n, m, m))
+    if not smax:
+        out[...] = p
+        return out.reshape(shape)
+    first = np.searchsorted(s, np.arange(1, smax + 1), side="left")  # first matrix needing j+1 squarings
     for j in range(smax):
-        sq = s > j
-        if sq.all():
-            p = p @ p
-        else:
-            idx = np.nonzero(sq)[0]
-            e = p[idx]
-            p[idx] = e @ e
-    return p.reshape(shape)
+        tail = slice(int(first[j]), n)
+        np.matmul(p[tail], p[tail], out=q[tail])
+        p[tail] = q[tail]
+    out[order] = p
+    return out.reshape(shape)
 
 
 def _balance(r: np.ndarray) -> np.ndarray:
@@ -154,10 +180,11 @@ def chunk_size(steps: int, m: int, max_bytes: int = DEFAULT_MAX_BYTES) -> int:
 class _GridFloquet:
     """Floquet multipliers of one arm at one Omega for many values of a few gains.
 
-    The closed loop is :math:`P = P_0(t) + \\sum_v g_v G_v(t)` with :math:`P_0`
-    holding the fixed gains and :math:`G_v` the (constant-gain) derivative of
-    :math:`P` with respect to the varying gain :math:`g_v`, all scaled by the
-    balancing similarity; the pieces are cached per time grid.
+    The closed loop is affine in the gains, :math:`P = P_0(t) + \\sum_v g_v G_v(t)`,
+    with :math:`P_0` holding the fixed gains and :math:`G_v = \\partial P/\\partial g_v`;
+    the stack :math:`[P_0, G_1, \\dots]` (scaled by the balancing similarity) is
+    cached per time grid, so :math:`P` of a batch of gain sets is one batched
+    matrix product.
     """
 
     def __init__(self, arm, omega: float, base_gains: Mapping, varying, g_max, method: str):
@@ -171,83 +198,59 @@ class _GridFloquet:
         names = arm.gain_names
         kp0, kd0 = arm.gain_matrices({g: float(base_gains.get(g, 0.0)) for g in names})
         self._kp0, self._kd0 = kp0[0], kd0[0]
-        units = []
+        self._units = []
         for v in self.varying:
             kp_u, kd_u = arm.gain_matrices({g: 1.0 if g == v else 0.0 for g in names})
-            units.append((kp_u[0], kd_u[0]))
-        self._units = units
+            self._units.append((kp_u[0], kd_u[0]))
         self._grids = {}
+        self._work = _Workspace()
         self._scale = np.ones((self.m, self.m))
-        # balancing from |P| at the sample times for the fixed gains and the largest mapped gains
+        # balancing from |P| at the sample times, for the fixed gains and for the largest mapped gains
         ts = (np.arange(_SAMPLES) + 0.5) * self.period / _SAMPLES
-        raw = self._parts(ts, scaled=False)
+        raw = self._pieces(ts)
         gz = np.zeros((1, len(self.varying)))
         gm = np.asarray(g_max, dtype=float).reshape(1, -1)
         r = np.abs(self._assemble(raw, gz)).max(axis=(0, 1)) + np.abs(self._assemble(raw, gm)).max(axis=(0, 1))
-        d = _balance(r)
-        self.d = d
-        self._scale = d[None, :] / d[:, None]  # (D^-1 P D)_ij = P_ij d_j / d_i, exact (powers of 2)
-        self._samples = (ts, self._parts(ts))
+        self.d = _balance(r)
+        self._scale = self.d[None, :] / self.d[:, None]  # (D^-1 P D)_ij = P_ij d_j / d_i, exact (powers of 2)
+        self._samples = self._pieces(ts)
 
     # -- cached pieces ---------------------------------------------------------
-    def _parts(self, t, scaled: bool = True):
+    def _pieces(self, t):
+        """Scaled :math:`[P_0, G_1, ..., G_V]` at times ``t``: (nt, V+1, m*m)."""
         M, C, K, _ = self.arm.linear_matrices(t, self.omega)
         minv = np.linalg.inv(M)
-        x0 = -minv @ (K + self._kp0)
-        y0 = -minv @ (C + self._kd0)
-        xs = [-(minv @ kp_u) for kp_u, _ in self._units]
-        ys = [-(minv @ kd_u) for _, kd_u in self._units]
-        n = self.n
-        sc = self._scale if scaled else np.ones((self.m, self.m))
-        lo, ld = sc[n:, :n], sc[n:, n:]
-        terms = []
-        for v, (xv, yv) in enumerate(zip(xs, ys)):
-            xz, yz = not np.any(xv), not np.any(yv)
-            terms.append((v, None if xz else xv * lo, None if yz else yv * ld))
-        # trace of P: tr(Y) (the scaling leaves the diagonal unchanged)
-        tr = np.stack([np.trace(y0, axis1=-2, axis2=-1)] + [np.trace(yv, axis1=-2, axis2=-1) for yv in ys], axis=-1)
-        return {"x0": x0 * lo, "y0": y0 * ld, "terms": terms, "eye": np.diag(sc[:n, n:]).copy(), "trace": tr}
+        n, m = self.n, self.m
+        out = np.zeros((minv.shape[0], len(self.varying) + 1, m, m))
+        out[:, 0, np.arange(n), n + np.arange(n)] = 1.0
+        out[:, 0, n:, :n] = -minv @ (K + self._kp0)
+        out[:, 0, n:, n:] = -minv @ (C + self._kd0)
+        for v, (kp_u, kd_u) in enumerate(self._units):
+            out[:, v + 1, n:, :n] = -(minv @ kp_u)
+            out[:, v + 1, n:, n:] = -(minv @ kd_u)
+        out *= self._scale
+        return out.reshape(out.shape[0], out.shape[1], m * m)
 
     def _grid(self, steps: int):
-        """Magnus nodes of a uniform grid of ``steps`` steps (the t-grid of magnus_propagators) and its parts."""
+        """Pieces at the Magnus nodes of ``steps`` uniform steps, and the trace integral of every piece."""
         if steps not in self._grids:
             nodes, _ = METHODS[self.method]
             h = self.period / steps
-            starts = 0.0 + h * np.arange(steps)
+            starts = 0.0 + h * np.arange(steps)  # the grid of magnus_propagators
             tt = (starts[:, None] + h * nodes[None, :]).ravel()
-            parts = self._parts(tt)
-            # trace integral of every piece with the engine's quadrature
-            panels = max(steps // 4, 64)
-            cache = {}
-
-            def tr(t):
-                key = t.size
-                if key not in cache:
-                    cache[key] = self._parts(t, scaled=False)["trace"]
-                return cache[key]
-
-            tint = _trace_integral(tr, self.period, panels)
-            self._grids[steps] = (tt, parts, np.asarray(tint))
+            pieces = self._pieces(tt)
+            diag = np.arange(self.m) * (self.m + 1)
+            # the engine's quadrature of tr P (the similarity leaves the diagonal unchanged)
+            tint = _trace_integral(lambda t: self._pieces(t)[:, :, diag].sum(axis=-1), self.period,
+                                   max(steps // 4, 64))
+            self._grids[steps] = (pieces, np.asarray(tint))
         return self._grids[steps]
 
-    def _assemble(self, parts, g):
-        """Scaled :math:`P` at the part's times for gain values ``g`` (B, V): (nt, B, m, m)."""
+    def _assemble(self, pieces, g):
+        """Scaled :math:`P` for gain values ``g`` (B, V) at the times of ``pieces``: (nt, B, m, m)."""
         g = np.asarray(g, dtype=float)
-        nt, b, n = parts["x0"].shape[0], g.shape[0], self.n
-        out = np.zeros((nt, b, self.m, self.m))
-        idx = np.arange(n)
-        out[:, :, idx, n + idx] = parts["eye"]
-        low = out[:, :, n:, :n]
-        low[...] = parts["x0"][:, None]
-        right = out[:, :, n:, n:]
-        right[...] = parts["y0"][:, None]
-        for v, xv, yv in parts["terms"]:
-            gv = g[None, :, v, None, None]
-            if xv is not None:
-                low += gv * xv[:, None]
-            if yv is not None:
-                right += gv * yv[:, None]
-        return out
+        coef = np.concatenate([np.ones((g.shape[0], 1)), g], axis=1)
+        return np.matmul(coef[None], pieces).reshape(pieces.shape[0], g.shape[0], self.m, self.m)
 
     # -- the engine's rules ------------------------------------------------------
     def required_steps(self, g, min_steps: int, theta: float) -> np.ndarray:
@@ -257,8 +260,7 @@ class _GridFloquet:
         :math:`P` (an upper bound); eigenvalues are computed only where the bound
         could require more than ``min_steps``.
         """
-        _, parts = self._samples
-        ps = self._assemble(parts, g)
+        ps = self._assemble(self._samples, g)
         if not np.all(np.isfinite(ps)):
             raise NumericalError(f"non-finite state matrix P(t) for {self._context(g)}: cannot choose the step count")
         bound = np.abs(ps).sum(axis=-1).max(axis=-1).max(axis=0) * (1.0 + 1e-12)
@@ -278,29 +280,35 @@ class _GridFloquet:
         return f"arm '{self.arm.name}' at Omega = {self.omega:.6g} rad/s with gains {shown}{' ...' if len(g) > 3 else ''}"
 
     def solve(self, g, steps: int):
-        """:math:`|\\rho|_{\\max}` and Liouville residual of gain sets ``g`` (B, V), all with ``steps`` steps."""
-        tt, parts, tint = self._grid(int(steps))
-        a = self._assemble(parts, g)
+        """:math:`|\\rho|_{\\max}` and Liouville residual of gain sets ``g`` (B, V), all with ``steps`` steps.
 
-        def P(t):
-            if t.shape != tt.shape:  # pragma: no cover - guards the grid cache
-                raise NumericalError("time grid mismatch in the stability-map engine")
-            return a
-
-        om = magnus_propagators(P, 0.0, self.period, int(steps), self.method, context=self._context(g))
-        del a
-        e = _expm_taylor(om)
-        del om
-        _, logdet_steps = np.linalg.slogdet(e)
-        phi = tree_product(e)
-        del e
+        The period is processed in blocks of 64 steps (aligned, so the product
+        tree is that of :func:`flexstudy.floquet.tree_product` over all steps)
+        to keep the working arrays in the processor cache.
+        """
+        steps = int(steps)
+        pieces, tint = self._grid(steps)
+        g = np.asarray(g, dtype=float)
+        b = g.shape[0]
+        nn = len(METHODS[self.method][0])
+        blk = _BLOCK if steps % _BLOCK == 0 else steps
+        h = self.period / steps
+        context = self._context(g)
+        prods = np.empty((steps // blk, b, self.m, self.m))
+        log_det = np.zeros(b)
+        for k in range(steps // blk):
+            a = self._assemble(pieces[k * blk * nn:(k + 1) * blk * nn], g)
+            # [0, blk h] with blk steps has the step h of the full grid exactly (blk is a power of 2)
+            om = magnus_propagators(lambda t, a=a: a, 0.0, blk * h, blk, self.method, context=context)
+            e = _expm_taylor(om, self._work)
+            log_det += np.linalg.slogdet(e)[1].sum(axis=0)
+            prods[k] = tree_product(e)
+        phi = tree_product(prods)
         if not np.all(np.isfinite(phi)):
             bad = np.where(~np.all(np.isfinite(phi), axis=(-2, -1)))[0]
-            raise NumericalError(f"non-finite monodromy matrix for {self._context(g)} (batch entries {bad.tolist()}); "
+            raise NumericalError(f"non-finite monodromy matrix for {context} (batch entries {bad.tolist()}); "
                                  f"method={self.method}, steps={steps}")
         rho = np.abs(np.linalg.eigvals(phi)).max(axis=-1)
-        log_det = logdet_steps.sum(axis=0)
-        g = np.asarray(g, dtype=float)
         trace_int = tint[0] + g @ tint[1:]
         resid = np.abs(np.expm1(log_det - trace_int))
         return rho, resid
@@ -394,15 +402,14 @@ def stability_map(arm, omega: float, base_gains: Mapping | None, x: str, y: str,
     used_chunk = 0
     if engine == "fast":
         eng = _GridFloquet(arm, omega, base, [x, y], np.abs(g).max(axis=0), method)
+        size = int(chunk or max(1, _CACHE_BYTES // (_BLOCK * m * m * 8)))
         if steps:
             per = np.full(npts, int(steps))
         else:
-            probe = max(1, chunk or chunk_size(_SAMPLES, m, max_bytes))
-            per = np.concatenate([eng.required_steps(g[i:i + probe], num["min_steps"], num["stiffness_theta"])
-                                  for i in range(0, npts, probe)])
+            per = np.concatenate([eng.required_steps(g[i:i + size], num["min_steps"], num["stiffness_theta"])
+                                  for i in range(0, npts, size)])
         for n_steps in np.unique(per):
             idx = np.where(per == n_steps)[0]
-            size = int(chunk or chunk_size(n_steps, m, max_bytes))
             used_chunk = max(used_chunk, min(size, idx.size))
             for i in range(0, idx.size, size):
                 sel = idx[i:i + size]

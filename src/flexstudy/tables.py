@@ -108,7 +108,12 @@ def gains(gains_rows: list, floquet_tables: dict, ref: dict | None) -> pd.DataFr
 
 
 def uncontrolled(floquet_tables: dict, ref: dict | None) -> pd.DataFrame:
-    """Moduli of the uncontrolled multipliers per case (Table 2), ours and printed, with the products."""
+    """Moduli of the uncontrolled multipliers per case (Table 2), ours and printed.
+
+    ``abs_det_phi`` is :math:`|\\det\\Phi(T)|` of our engine and ``exp_trace_integral`` its
+    Liouville value :math:`\\exp\\int_0^T\\mathrm{tr}P\\,dt`; ``paper_product_abs`` is the product
+    of the printed moduli, which Liouville's formula says must equal :math:`|\\det\\Phi(T)|`.
+    """
     rows = []
     pu = (ref or {}).get("uncontrolled", {})
     for case, ft in floquet_tables.items():
@@ -117,7 +122,9 @@ def uncontrolled(floquet_tables: dict, ref: dict | None) -> pd.DataFrame:
         for i, r in sel.iterrows():
             rows.append({"case": case, "index": int(r["index"]), "abs": float(r["abs"]), "re": float(r["re"]),
                          "im": float(r["im"]), "paper_abs_sorted": paper[i] if i < len(paper) else None,
-                         "product_abs": float(np.prod(sel["abs"])), "exp_trace_integral": float(np.exp(r["trace_integral"])),
+                         # |det Phi| from the product of the step determinants (eigenvalues below
+                         # ~1e-16 |rho|max are rounding noise, so their product is not det Phi)
+                         "abs_det_phi": float(np.exp(r["log_det"])), "exp_trace_integral": float(np.exp(r["trace_integral"])),
                          "paper_product_abs": float(np.prod(paper)) if paper else None,
                          "liouville_residual": float(r["liouville_residual"])})
     df = pd.DataFrame(rows)
