@@ -235,7 +235,8 @@ def mode_convergence_rows(data: dict, case: str, omega: float, gains: dict, mode
 
 
 def fig_mode_convergence(table: pd.DataFrame, title: str | None = None):
-    """Four panels against N: hub-held elastic frequencies, |rho|max, tip-deflection and torque amplitudes."""
+    """Four panels against N: hub-held elastic frequencies, and the change from N = 1 of |rho|max,
+    of the tip-deflection amplitude and of the elastic torque amplitude."""
     from .plots import _new_figure, style_context
 
     with style_context():
@@ -251,21 +252,22 @@ def fig_mode_convergence(table: pd.DataFrame, title: str | None = None):
         ax.set_yscale("log")
         ax.set_ylabel("elastic frequency, hub held (Hz)")
         ax.legend(fontsize="small")
-        panels = [(axes[0, 1], "rho_max", r"$|\rho|_{\max}$ (designed N = 1 gains)"),
-                  (axes[1, 0], "w_E_amplitude", r"max $|w_E|$ (m)"),
-                  (axes[1, 1], "dtau1_amplitude", r"max $|\tau_1 - \tau_1^R|$ (N m)")]
-        for ax, q, lab in panels:
-            many = table["study"].nunique() > 1 if "study" in table else False
-            for (study, case), sub in table.groupby(["study", "case"] if "study" in table else ["case", "case"],
-                                                    sort=False):
+        panels = [(axes[0, 1], "rho_max", r"$|\rho|_{\max}(N) - |\rho|_{\max}(1)$", 1.0),
+                  (axes[1, 0], "w_E_amplitude", r"max $|w_E|$: change from N = 1 (%)", 100.0),
+                  (axes[1, 1], "dtau1_amplitude", r"max $|\tau_1 - \tau_1^R|$: change from N = 1 (%)", 100.0)]
+        many = "study" in table and table["study"].nunique() > 1
+        keys = ["study", "case"] if "study" in table else ["case"]
+        for ax, q, lab, scale in panels:
+            for key, sub in table.groupby(keys, sort=False):
                 om = float(sub["omega"].iloc[0])
-                ax.plot(sub["n_modes"], sub[q], marker="o", label=(f"{study}: " if many else "") + f"Ω = {om / np.pi:g}π")
+                base = float(sub[q].iloc[0])
+                val = sub[q] - base if q == "rho_max" else scale * (sub[q] / base - 1.0)
+                label = (f"{key[0]}: " if many else "") + f"Ω = {om / np.pi:g}π"
+                ax.plot(sub["n_modes"], val, marker="o", label=label)
             ax.set_ylabel(lab)
-            if q != "rho_max":
-                ax.set_yscale("log")
-        axes[0, 1].legend(fontsize="small", ncols=2)
+        axes[1, 0].legend(fontsize="small", ncols=2)
         for ax in axes.ravel():
             ax.set_xlabel("assumed modes N")
             ax.set_xticks(sorted(table["n_modes"].unique()))
-        fig.suptitle(title or "Mode-count convergence of the single-link arm")
+        fig.suptitle(title or "Mode-count convergence of the single-link arm (designed N = 1 gains)")
     return fig
