@@ -4,6 +4,13 @@ studies:
   single_link:
     arm: config/arms/single_link.yaml
     reference: single_link_2023
+    # "Where in the gain plane is the arm stable?": |rho|max over a kp1 x kd1 grid per case
+    # (results/single_link/stability/<case>.parquet, results/figures/single_link_stability_<case>.png).
+    # The ranges contain the Taguchi path of every case (middle levels kp1 5..37.5, kd1 3.75..30.75)
+    # and the paper's gains (Table VI); the rule widens them if a path or a marked point falls outside.
+    stability_map: {x: kp1, y: kd1, x_range: [0.0, 50.0], y_range: [0.0, 35.0], points: 120}  # N m/rad, N m s/rad
+    # |rho|max of the uncontrolled arm and of the designed gains of every case versus Omega
+    omega_sweep: {omega_over_pi: [0.5, 14.0], points: 300}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -37,6 +44,11 @@ studies:
   tr_manipulator:
     arm: config/arms/tr_manipulator.yaml
     reference: tr_2022
+    # |rho|max over a kp1 x kd1 grid per case, kp2 and kd2 at the case's designed values
+    # (Taguchi path kp1 3..13.5, kd1 5..30; paper's kp1 7.3..14.8, kd1 6.2..28.4).  A T-R
+    # monodromy (6 states, >= 1024 steps) costs ~4x a single-link one: 120 x 120 is ~30 s per case.
+    stability_map: {x: kp1, y: kd1, x_range: [0.0, 20.0], y_range: [0.0, 35.0], points: 120}  # N/m, N s/m
+    omega_sweep: {omega_over_pi: [0.5, 10.0], points: 300}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6

@@ -8,8 +8,13 @@ with a commutator-free-of-drift Magnus exponential integrator:
   :math:`\\Omega = \\tfrac h2(A_1 + A_2) + \\tfrac{\\sqrt3 h^2}{12}[A_2, A_1]` (order 4);
 * ``magnus6``: three Gauss nodes, the sixth-order scheme of Blanes, Casas & Ros (2000).
 
-Each step propagator is :math:`e^{\\Omega_k}` (exact for a frozen linear
-system, so the scheme is stable for any step however stiff the system is).
+Each step propagator is :math:`e^{\\Omega_k}`, exact for a system frozen over
+the step.  That makes ``magnus4`` robust on stiff closed loops, but not
+unconditionally: the commutator terms grow with :math:`\\|hP\\|^2` (``magnus4``) and
+:math:`\\|hP\\|^3` (``magnus6``), and with coarse fixed steps on the stiffest T-R
+trials ``magnus6`` returns spurious multipliers of 1e68.  The default therefore
+gives every gain set enough steps that :math:`h\\max_t\\rho(P(t)) \\le \\theta`
+(:func:`required_steps`), and the pipeline reports a step-halving error estimate.
 All step exponentials are independent of the solution, so they are computed
 in one vectorized pass (:func:`flexstudy.expm.expm_stack`) and multiplied in a
 balanced binary tree.

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .errors import ConfigError
 
@@ -42,6 +41,8 @@ def clamped_free_roots(n: int) -> np.ndarray:
     """
     if int(n) != n or n < 1:
         raise ConfigError(f"`n` must be a whole number >= 1; got {n!r}")
+    from scipy.optimize import brentq  # imported here: scipy.optimize is slow to import
+
     # cos(b) cosh(b) + 1 = 0  <=>  cos(b) + 1/cosh(b) = 0 (better scaled)
     f = lambda b: np.cos(b) + 1.0 / np.cosh(b)  # noqa: E731
     roots = []

@@ -13,7 +13,6 @@ result is always kept beside the refined one:
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from .errors import ConfigError
 from .taguchi import run_taguchi
@@ -60,6 +59,8 @@ def refine_gains(evaluate, gains: dict, rho_d: float, method: str, tol: float = 
         return {"gains": cur, "rho_max": res.rho_max, "liouville_residual": res.liouville_residual,
                 "converged": res.converged, "method": method, "evaluations": 9 * iterations * (k + 1)}
     if method == "nelder_mead":
+        from scipy.optimize import minimize
+
         x0 = np.log(np.maximum([gains[g] for g in names], 1e-12))
         count = [0]
 

@@ -7,7 +7,8 @@ Single-link paper Section III.B (steps 1-6) and T-R paper Section 3.3:
 3. SNR :math:`\\eta_j = -10\\log_{10}(|\\rho|_{\\max,j} - \\rho_d)^2` (eq. 49);
 4. mean SNR per level of each factor (ANOM);
 5. the level with the largest mean SNR becomes the new middle level and the
-   spacing is halved (middle optimal) or kept (an end optimal), the rule under Table III;
+   new spacing is half the old gap next to it (the rule under Table III, which
+   halves the spacing whichever level wins);
 6. repeat for a fixed number of iterations.
 
 The array comes from pyDOE3 (``L9(3^4)``).  The design is generic in the
