@@ -174,3 +174,12 @@ def test_changing_one_arm_reruns_only_its_study(smoke_run, tmp_path):
     wild = [ln for ln in out.splitlines() if "wildcards:" in ln]
     assert all("single_link" not in w for w in wild if "study=" in w), out
     assert any("study=tr_manipulator" in w for w in wild), out
+
+
+def test_slurm_profile_parses_and_dry_run_lists_jobs(tmp_path):
+    profile = yaml.safe_load((ROOT / "profiles" / "slurm" / "config.yaml").read_text())
+    assert profile["executor"] == "slurm"
+    assert "taguchi" in profile["set-resources"]
+    out = _run(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n")
+    for rule in ("taguchi", "floquet", "periodic", "inverse", "table", "figure"):
+        assert f"rule {rule}:" in out or f"{rule} " in out

@@ -67,7 +67,7 @@ def _build(arm, omega: float, gains: dict, elements: int):
     # hub: reference angle 0, so its coordinate is the hub angle q_a itself
     hub = mbs.AddNode(eii.NodeRigidBody2D(referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[0.0, 0.0, q0],
                                           initialVelocities=[0.0, 0.0, qd0]))
-    hub_body = mbs.AddObject(eii.ObjectRigidBody2D(physicsMass=m_oe, physicsInertia=p["hub_inertia"], nodeNumber=hub))
+    hub_body = mbs.AddObject(eii.ObjectRigidBody2D(mass=m_oe, inertia=p["hub_inertia"], nodeNumber=hub))
     for k in (0, 1):
         mk = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=hub, coordinate=k))
         mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[m_ground, mk]))
@@ -96,7 +96,7 @@ def _build(arm, omega: float, gains: dict, elements: int):
     if me > 0:
         pay = mbs.AddNode(eii.NodePoint2D(referenceCoordinates=[l * c, l * s],
                                           initialVelocities=[-qd0 * l * s, qd0 * l * c]))
-        mbs.AddObject(eii.ObjectMassPoint2D(physicsMass=me, nodeNumber=pay))
+        mbs.AddObject(eii.ObjectMassPoint2D(mass=me, nodeNumber=pay))
         for k in (0, 1):
             ma = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=nodes[-1], coordinate=k))
             mb = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=pay, coordinate=k))
@@ -175,10 +175,10 @@ def hifi_response(arm, omega: float, gains: dict, elements: int = 16, steps_per_
     settings = exu.SimulationSettings()
     settings.timeIntegration.verboseMode = 0
     settings.timeIntegration.generalizedAlpha.spectralRadius = spectral_radius
-    settings.solutionSettings.writeSolutionToFile = False
-    settings.solutionSettings.sensorsWritePeriod = 0.5 * h
-    settings.displayStatistics = False
-    settings.displayComputationTime = False
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = 0.5 * h
+    settings.show.statistics = False
+    settings.show.computationTime = False
     law = arm.laws[0]
     l = arm.params["length"]
 

@@ -49,12 +49,18 @@ applies to plain iteration only.
 
 Integrator
 ----------
-``scipy.integrate.solve_ivp`` with the implicit ``"Radau"`` method by default
-(stiff-capable; the Jacobian is finite-differenced by scipy through one
-vectorized right-hand-side call), ``rtol`` 1e-10 and ``atol`` 1e-12.  The output
-points of every period are the periodic grid (``arm.numerics.periodic_points``
-points over [0, T] inclusive), obtained from the integrator's dense output; the
-period end states used for the residual are integrator steps, not interpolants.
+``scipy.integrate.solve_ivp`` with ``"LSODA"`` by default: stiff-capable (it
+switches to BDF when the problem is stiff, with a finite-difference Jacobian),
+``rtol`` 1e-10 and ``atol`` 1e-12.  The closed loops here are only mildly stiff
+(eigenvalues of P(t) up to ~3e3 1/s next to the ~700 rad/s elastic mode): an
+explicit DOP853 needs ~6e4 evaluations for one period at Omega = 2 pi, while
+``"Radau"`` (available through ``method``; scipy then finite-differences the
+Jacobian with one vectorized call) over-resolves at these tolerances (errors
+~1e-12 at 5-10 times the cost of LSODA, whose errors are ~1e-9 relative per
+period, a thousand times below the settle tolerance's effect on the differences
+studied here).  The output points of every period are the periodic grid
+(``arm.numerics.periodic_points`` points over [0, T] inclusive), from the
+integrator's dense output; the end state x(T) is the integrator's last step.
 
 Verification table
 ------------------
@@ -180,7 +186,7 @@ def _pd_blocks(arm, gains):
     return kp[0, :a, :a].copy(), kd[0, :a, :a].copy(), g1
 
 
-def closed_loop_rhs(arm, omega: float, gains: dict | None):
+def closed_loop_rhs(arm, omega: float, gains: dict | None, forcing_scale: float = 1.0):
     """Right-hand side :math:`\\dot x = F(t, x)` of the nonlinear closed loop in perturbation form.
 
     Parameters
@@ -191,6 +197,8 @@ def closed_loop_rhs(arm, omega: float, gains: dict | None):
     gains : dict or None
         One gain set ``{"kp1": float, ...}``; ``None`` or ``{}``: uncontrolled
         (the actuators then apply :math:`\\tau^R(t)` only).
+    forcing_scale : float
+        s in the elastic feed-forward of :func:`simulate_nonlinear` (1: the physical arm).
 
     Returns
     -------
@@ -203,6 +211,7 @@ def closed_loop_rhs(arm, omega: float, gains: dict | None):
     """
     n, a = arm.n, arm.n_actuated
     kpa, kda = _pd_blocks(arm, gains)[:2]
+    feed = 1.0 - float(forcing_scale)
 
     def rhs(t, x):
         x = np.asarray(x, dtype=float)
@@ -214,9 +223,11 @@ def closed_loop_rhs(arm, omega: float, gains: dict | None):
         qd = np.vstack([qdR, qdR + yd])
         M = arm.mass(q)
         b = arm.bias(q, qd)
-        tau_r = M[0, :a] @ qddR[0] + b[0, :a]
+        rigid = M[0] @ qddR[0] + b[0]  # tau^R on the actuated rows, -h_L on the elastic ones
         Q = np.zeros_like(y)
-        Q[:, :a] = tau_r - y[:, :a] @ kpa.T - yd[:, :a] @ kda.T
+        Q[:, :a] = rigid[:a] - y[:, :a] @ kpa.T - yd[:, :a] @ kda.T
+        if feed:
+            Q[:, a:] = feed * rigid[a:]
         qdd = np.linalg.solve(M[1:], (Q - b[1:])[..., None])[..., 0]
         out = np.vstack([yd.T, (qdd - qddR).T])
         return out if x.ndim == 2 else out[:, 0]
@@ -235,9 +246,9 @@ def _relative_defect(x_start, x_end, X):
 
 
 def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int = 60, rtol: float = 1e-10,
-                       atol: float = 1e-12, points: int | None = None, *, method: str = "Radau",
+                       atol: float = 1e-12, points: int | None = None, *, method: str = "LSODA",
                        settle_tol: float = 1e-8, contraction_tol: float = 1e-8, accelerate: bool = True,
-                       logger: logging.Logger | None = None) -> NonlinearResponse:
+                       forcing_scale: float = 1.0, logger: logging.Logger | None = None) -> NonlinearResponse:
     """Integrate the nonlinear closed loop period by period until it settles on its periodic orbit.
 
     Parameters
@@ -257,14 +268,22 @@ def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int =
     points : int, optional
         Output points over [0, T] inclusive (default ``arm.numerics.periodic_points``).
     method : str
-        ``solve_ivp`` method: ``"Radau"`` (default), ``"BDF"``, ``"LSODA"`` or an explicit
-        one (``"DOP853"``).
+        ``solve_ivp`` method: ``"LSODA"`` (default), ``"Radau"``, ``"BDF"`` or an explicit
+        one (``"DOP853"``, slow for the stiffer gain sets).
     settle_tol : float
         Stop when the settle residual of a period is below this.
     contraction_tol : float
         With plain iteration, also stop once :math:`|\\rho|_{\\max}^k` is below this.
     accelerate : bool
         Newton-Picard shooting update with the linear monodromy (module docstring).
+    forcing_scale : float
+        Verification aid, 1 (the physical arm) unless testing: the elastic coordinates
+        also receive the feed-forward force :math:`-(1 - s)h_{L,e}(t)`, which cancels a
+        fraction 1 - s of the rigid-motion residual of the elastic rows.  The
+        linearization about :math:`q^R` then has the *same* matrices and the forcing
+        :math:`s h_L`, so its response is exactly s times the physical one, while the
+        nonlinear response differs from it by :math:`O(s^2)` if (and only if) the
+        linearization is consistent with the nonlinear equations.
     logger : logging.Logger, optional
         Receives one INFO line per period.
 
@@ -303,15 +322,17 @@ def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int =
     lhs = np.eye(m) - fl.monodromy[0]
     use_newton = bool(accelerate) and rho < 1.0 and np.linalg.cond(lhs) < 1e12
 
-    rhs, applied = closed_loop_rhs(arm, omega, g1)
+    if not np.isfinite(forcing_scale):
+        raise ConfigError(f"`forcing_scale` must be finite; got {forcing_scale!r}")
+    rhs, applied = closed_loop_rhs(arm, omega, g1, forcing_scale)
     period = 2.0 * np.pi / omega
     grid = np.linspace(0.0, period, points)
-    history, nfev, first_step = [], 0, None
+    history, nfev, plain = [], 0, 0
     stop, sol, prev = "max_periods", None, np.inf
     t_start = time.perf_counter()
     for k in range(1, periods + 1):
         sol = solve_ivp(rhs, (0.0, period), x, method=method, t_eval=grid, rtol=rtol, atol=atol,
-                        vectorized=True, first_step=first_step)
+                        vectorized=True)
         nfev += int(sol.nfev)
         if sol.status != 0 or not np.all(np.isfinite(sol.y)):
             raise NumericalError(
@@ -322,12 +343,13 @@ def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int =
         x_end = X[-1]
         resid = _relative_defect(x, x_end, X)
         history.append(resid)
-        log.info("nonlinear period %d: settle residual %.3e, nfev %d, %.2f s, %s", k, resid, sol.nfev,
-                 time.perf_counter() - t_start, "shooting" if use_newton else "plain")
+        plain += 0 if use_newton else 1
+        log.info("nonlinear period %d (%s): settle residual %.3e, nfev %d, %.2f s", k,
+                 "shooting" if use_newton else "plain", resid, sol.nfev, time.perf_counter() - t_start)
         if resid < settle_tol:
             stop = "settled"
             break
-        if not use_newton and rho ** k < contraction_tol:
+        if plain and rho ** plain < contraction_tol:
             stop = "contracted"
             break
         if k == periods:
@@ -336,7 +358,7 @@ def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int =
             x = x + np.linalg.solve(lhs, x_end - x)
         else:
             if use_newton:
-                log.info("shooting step did not reduce the defect; plain iteration from here")
+                log.info("the shooting step did not reduce the defect: plain iteration from here")
             use_newton = False
             x = x_end
         prev = resid

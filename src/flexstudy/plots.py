@@ -258,7 +258,11 @@ def case_label(omega: float, gains: Mapping | None = None, rho_d: float | None =
         head += rf", $\rho_d$ = {float(rho_d):g}"
     if not gains:
         return head
-    body = ", ".join(f"{_factor_label(k)} = {float(v):.{digits}g}" for k, v in gains.items())
+    parts = [f"{_factor_label(k)} = {float(v):.{digits}g}" for k, v in gains.items()]
+    if multiline and len(parts) > 2:  # two gains a line keeps narrow panel titles inside the panel
+        body = "\n".join(", ".join(parts[i:i + 2]) for i in range(0, len(parts), 2))
+    else:
+        body = ", ".join(parts)
     return head + ("\n" if multiline else ", ") + body
 
 

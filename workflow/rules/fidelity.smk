@@ -15,8 +15,13 @@ FIDELITY_STUDIES = [
     if ARMS[sid].kind == "single_link" and (st.get("fidelity") or {}).get("enabled", True)
 ]
 HIFI_FILES = [f"results/{sid}/hifi/{cid}.parquet" for sid in FIDELITY_STUDIES for cid in STUDIES[sid]["cases"]]
-_REQUESTED = set(getattr(getattr(workflow, "dag_settings", None), "targets", None) or ())
-HIFI_ON = bool(HIFI_FILES) and ("hifi" in _REQUESTED or all(os.path.exists(f) for f in HIFI_FILES))
+# the high-fidelity files are inputs of the fidelity table when the target `hifi` is requested
+# (known only when the DAG is built, hence the lambda) or when they all exist already
+hifi_inputs = lambda w: (
+    HIFI_FILES
+    if "hifi" in (getattr(workflow.dag_settings, "targets", None) or ()) or all(os.path.exists(f) for f in HIFI_FILES)
+    else []
+)
 
 fidelity_targets = lambda: (
     [f"results/{sid}/fidelity/{cid}.parquet" for sid in FIDELITY_STUDIES for cid in STUDIES[sid]["cases"]]
@@ -82,7 +87,7 @@ rule mode_convergence_table:
 rule fidelity_table:
     input:
         fidelity=[f"results/{sid}/fidelity/{cid}.parquet" for sid in FIDELITY_STUDIES for cid in STUDIES[sid]["cases"]],
-        hifi=HIFI_FILES if HIFI_ON else [],
+        hifi=hifi_inputs,
     output:
         parquet="results/tables/fidelity.parquet",
         markdown="results/tables/fidelity.md",

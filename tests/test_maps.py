@@ -1,0 +1,171 @@
+"""Stability maps and Omega sweeps (flexstudy.maps) against the Floquet engine."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import flexstudy
+from flexstudy import maps
+from flexstudy.errors import ConfigError
+
+SL_KP = np.array([0.0, 7.5, 22.0, 41.0])
+SL_KD = np.array([0.0, 4.0, 29.0])
+TR_BASE = {"kp2": 0.19, "kd2": 0.089}
+
+
+def _rho(arm, omega, gains):
+    return flexstudy.rho_max(arm, omega, {k: np.atleast_1d(v) for k, v in gains.items()})
+
+
+@pytest.fixture(scope="module")
+def sl_map(single_link_arm):
+    return maps.stability_map(single_link_arm, 6 * np.pi, None, "kp1", "kd1", SL_KP, SL_KD)
+
+
+def test_map_layout(sl_map):
+    assert list(sl_map.columns) == ["kp1", "kd1", "rho_max", "liouville_residual", "steps"]
+    assert len(sl_map) == SL_KP.size * SL_KD.size
+    np.testing.assert_array_equal(sl_map["kp1"].to_numpy()[: SL_KP.size], SL_KP)  # x varies fastest
+    np.testing.assert_array_equal(np.unique(sl_map["kd1"]), SL_KD)
+    assert np.all(np.isfinite(sl_map["rho_max"])) and sl_map["liouville_residual"].max() < 1e-8
+
+
+@pytest.mark.parametrize("index", [0, 5, 7, 11])
+def test_map_equals_rho_max_single_link(single_link_arm, sl_map, index):
+    row = sl_map.iloc[index]
+    r = flexstudy.floquet(single_link_arm, 6 * np.pi, {"kp1": [row.kp1], "kd1": [row.kd1]})
+    assert row.rho_max == pytest.approx(r.rho_max[0], rel=1e-9, abs=1e-10)
+    assert row.steps == r.steps
+
+
+def test_map_equals_rho_max_tr(tr_arm):
+    kp, kd = np.array([2.0, 13.0]), np.array([6.0, 28.0])
+    df = maps.stability_map(tr_arm, 4 * np.pi, TR_BASE, "kp1", "kd1", kp, kd)
+    assert list(df.columns) == ["kp1", "kd1", "kp2", "kd2", "rho_max", "liouville_residual", "steps"]
+    assert np.all(df["kp2"] == TR_BASE["kp2"])
+    for _, row in df.iterrows():
+        ref = _rho(tr_arm, 4 * np.pi, {"kp1": row.kp1, "kd1": row.kd1, **TR_BASE})[0]
+        assert row.rho_max == pytest.approx(ref, rel=1e-9, abs=1e-10)
+
+
+def test_map_other_plane(tr_arm):
+    """Mapping a pair other than (kp1, kd1): kp2 x kd2 with kp1, kd1 fixed."""
+    base = {"kp1": 11.0, "kd1": 12.0}
+    df = maps.stability_map(tr_arm, 2 * np.pi, base, "kp2", "kd2", [0.05, 0.4], [0.02])
+    for _, row in df.iterrows():
+        ref = _rho(tr_arm, 2 * np.pi, {**base, "kp2": row.kp2, "kd2": row.kd2})[0]
+        assert row.rho_max == pytest.approx(ref, rel=1e-9, abs=1e-10)
+
+
+def test_fast_engine_matches_default_engine(single_link_arm, sl_map):
+    ref = maps.stability_map(single_link_arm, 6 * np.pi, None, "kp1", "kd1", SL_KP, SL_KD, engine="default")
+    np.testing.assert_allclose(sl_map["rho_max"], ref["rho_max"], rtol=1e-9, atol=1e-10)
+    np.testing.assert_array_equal(sl_map["steps"], ref["steps"])
+    assert ref.attrs["engine"] == "default"
+
+
+@pytest.mark.parametrize("chunk", [1, 5, 1000])
+def test_chunking_does_not_change_results(single_link_arm, sl_map, chunk):
+    """Equal to round-off (a batch of one takes another BLAS path in the assembly of P)."""
+    df = maps.stability_map(single_link_arm, 6 * np.pi, None, "kp1", "kd1", SL_KP, SL_KD, chunk=chunk)
+    np.testing.assert_allclose(df["rho_max"], sl_map["rho_max"], rtol=1e-13, atol=0)
+    np.testing.assert_array_equal(df["steps"], sl_map["steps"])
+    np.testing.assert_allclose(df["liouville_residual"], sl_map["liouville_residual"], rtol=0, atol=1e-11)
+
+
+def test_chunking_default_engine(single_link_arm):
+    a = maps.stability_map(single_link_arm, 4 * np.pi, None, "kp1", "kd1", [3.0, 30.0], [2.0, 12.0],
+                           engine="default", chunk=1)
+    b = maps.stability_map(single_link_arm, 4 * np.pi, None, "kp1", "kd1", [3.0, 30.0], [2.0, 12.0],
+                           engine="default", chunk=4)
+    np.testing.assert_allclose(a["rho_max"], b["rho_max"], rtol=1e-13)
+
+
+def test_stiff_gains_get_more_steps(single_link_arm):
+    """Gain sets stiffer than min_steps allows get the engine's step count (the eigenvalue branch)."""
+    df = maps.stability_map(single_link_arm, 2 * np.pi, None, "kp1", "kd1", [10.0], [5.0, 3000.0])
+    r = flexstudy.floquet(single_link_arm, 2 * np.pi, {"kp1": [10.0, 10.0], "kd1": [5.0, 3000.0]})
+    np.testing.assert_array_equal(df["steps"], r.steps_used)
+    assert df["steps"].iloc[1] > single_link_arm.numerics["min_steps"]
+    np.testing.assert_allclose(df["rho_max"], r.rho_max, rtol=1e-9, atol=1e-10)
+
+
+def test_fixed_steps(single_link_arm):
+    df = maps.stability_map(single_link_arm, 8 * np.pi, None, "kp1", "kd1", [20.0], [6.0], steps=256)
+    ref = flexstudy.rho_max(single_link_arm, 8 * np.pi, {"kp1": [20.0], "kd1": [6.0]}, steps=256)
+    assert df["steps"].iloc[0] == 256
+    assert df["rho_max"].iloc[0] == pytest.approx(ref[0], rel=1e-9)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"x": "kp9"}, "not a gain"),
+    ({"y": "kp1"}, "must differ"),
+    ({"engine": "magic"}, "engine"),
+    ({"x_values": []}, "x_values"),
+    ({"y_values": [1.0, np.nan]}, "y_values"),
+    ({"chunk": 0}, "chunk"),
+    ({"base_gains": {"kq1": 1.0}}, "base gains"),
+])
+def test_map_errors(single_link_arm, kw, match):
+    args = {"base_gains": None, "x": "kp1", "y": "kd1", "x_values": [1.0], "y_values": [1.0]}
+    args.update(kw)
+    with pytest.raises(ConfigError, match=match):
+        maps.stability_map(single_link_arm, 2 * np.pi, **args)
+
+
+def test_expm_taylor_against_scipy():
+    rng = np.random.default_rng(7)
+    a = rng.standard_normal((60, 5, 5)) * np.geomspace(1e-3, 20.0, 60)[:, None, None]
+    e = maps._expm_taylor(a.copy())
+    ref = scipy.linalg.expm(a)
+    err = np.abs(e - ref).max(axis=(-2, -1)) / np.abs(ref).max(axis=(-2, -1))
+    assert err.max() < 1e-12
+    # each matrix independent of the rest of the stack
+    np.testing.assert_array_equal(maps._expm_taylor(a[7:9].copy()), e[7:9])
+
+
+def test_chunk_size():
+    assert maps.chunk_size(512, 4, 512 * 2**20) == 512 * 2**20 // (12 * 512 * 16 * 8)
+    assert maps.chunk_size(10**9, 6, 1) == 1
+
+
+# -- Omega sweep -------------------------------------------------------------------
+def test_sweep_equals_rho_max(single_link_arm):
+    designed = {"2pi": {"kp1": 37.1, "kd1": 29.2}, "6pi": {"kp1": 22.3, "kd1": 6.7}}
+    om = np.pi * np.array([1.0, 3.5, 6.0])
+    df = maps.omega_sweep(single_link_arm, om, designed)
+    assert len(df) == 3 * 3
+    assert set(df["controller"]) == {"none", "designed"}
+    assert df.loc[df["controller"] == "none", "case"].isna().all()
+    np.testing.assert_allclose(df["omega_over_pi"], df["omega"] / np.pi)
+    for w in om:
+        sub = df[df["omega"] == w]
+        none = sub[sub["controller"] == "none"]["rho_max"].iloc[0]
+        assert none == pytest.approx(flexstudy.rho_max(single_link_arm, w)[0], rel=1e-12)
+        for case, g in designed.items():
+            got = sub[sub["case"] == case]["rho_max"].iloc[0]
+            assert got == pytest.approx(_rho(single_link_arm, w, g)[0], rel=1e-12)
+
+
+def test_sweep_single_gain_set(tr_arm):
+    g = {"kp1": 9.0, "kp2": 0.1, "kd1": 20.0, "kd2": 0.01}
+    df = maps.omega_sweep(tr_arm, [np.pi], g, uncontrolled=False)
+    assert df["controller"].tolist() == ["designed"] and df["case"].isna().all()
+    assert df["rho_max"].iloc[0] == pytest.approx(_rho(tr_arm, np.pi, g)[0], rel=1e-12)
+
+
+def test_uncontrolled_has_rigid_body_multiplier(tr_arm):
+    """Without control the prismatic joint has no stiffness: a multiplier 1, so |rho|max >= 1."""
+    df = maps.omega_sweep(tr_arm, np.pi * np.array([2.0, 4.0]))
+    assert np.all(df["rho_max"] >= 1.0 - 1e-9)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"omegas": []}, "omegas"),
+    ({"omegas": [-1.0]}, "omegas"),
+    ({"omegas": [1.0], "uncontrolled": False}, "at least one controller"),
+    ({"omegas": [1.0], "gains": {"kp1": 1.0}}, "exactly"),
+])
+def test_sweep_errors(single_link_arm, kw, match):
+    with pytest.raises(ConfigError, match=match):
+        maps.omega_sweep(single_link_arm, **kw)
