@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 import flexstudy
 from flexstudy.arms import read_yaml
 from flexstudy.nonlinear import closed_loop_rhs, nonlinear_settings, nonlinear_table, simulate_nonlinear, \
-    verification_rows
+    verification_rows, verification_table
 from flexstudy.periodic import periodic_response
 from flexstudy.study import inverse_table, periodic_table
 
@@ -199,6 +199,15 @@ def test_verification_rows(settled):
     assert r["periods"] == meta["periods"] and r["converged"]
     with pytest.raises(flexstudy.ConfigError, match="time grid"):
         verification_rows(arm, "single_link", "10pi", per, inv, nl.iloc[::2])
+    # rows of arms with more coordinates and actuators: the union of the columns, in order
+    wide = row.assign(study="other", max_abs_y3=1.0, max_abs_diff_y3=0.1, rel_diff_y3=0.1,
+                      max_abs_tau_flex_2=1.0, max_torque_diff_2=0.5)
+    both = verification_table([row, wide])
+    cols = list(both.columns)
+    assert len(both) == 2 and cols[:2] == ["study", "case"]
+    assert cols.index("rel_diff_dy2") < cols.index("max_abs_y3") < cols.index("max_tip_diff_m") < cols.index("max_abs_tau1")
+    assert cols.index("max_torque_diff_1") < cols.index("max_torque_diff_2")
+    assert both["max_abs_y3"].isna().tolist() == [True, False]
 
 
 def test_settings_and_bad_input(single_link_arm):

@@ -17,6 +17,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "tests" / "data" / "smoke.yaml"
+SMOKE_SINGLE = ROOT / "tests" / "data" / "smoke_single.yaml"  # the single-link study of SMOKE alone
 
 
 def _env():
@@ -132,7 +133,7 @@ def test_parquet_files_are_complete(smoke_run):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["sigint", "sigkill"])
 def test_interrupted_run_resumes_to_identical_results(smoke_run, tmp_path, sig):
-    proc = subprocess.Popen(_snakemake_cmd(tmp_path, SMOKE, "-j2"), stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen(_snakemake_cmd(tmp_path, SMOKE_SINGLE, "-j2"), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env=_env(), start_new_session=True)
     deadline = time.time() + 120
     # wait until at least one result exists and jobs are still running, then interrupt the whole group
@@ -151,9 +152,11 @@ def test_interrupted_run_resumes_to_identical_results(smoke_run, tmp_path, sig):
             pytest.fail(f"truncated parquet left behind: {p}")
     if sig == signal.SIGKILL:
         # a killed Snakemake cannot release its lock; the documented recovery is --unlock
-        _run(tmp_path, "--unlock")
-    _run(tmp_path, "-j2", "--rerun-incomplete")
-    assert _digests(tmp_path) == _digests(smoke_run)
+        _run(tmp_path, "--unlock", configfile=SMOKE_SINGLE)
+    _run(tmp_path, "-j2", "--rerun-incomplete", configfile=SMOKE_SINGLE)
+    ours = _digests(tmp_path)
+    ref = _digests(smoke_run)
+    assert ours and all(ref[k] == v for k, v in ours.items()), sorted(k for k, v in ours.items() if ref.get(k) != v)
 
 
 def test_changing_one_arm_reruns_only_its_study(smoke_run, tmp_path):

@@ -21,6 +21,8 @@ from .validation import validate
 __all__ = ["check_config", "resolve_study", "case_omega", "TABLE_KINDS", "FIGURE_KINDS"]
 
 TABLE_KINDS = ("modal_constants", "first_iteration", "levels_after_first", "snr_history", "gains", "uncontrolled")
+#: table names the workflow writes itself (results/tables/<name>.parquet)
+RESERVED_TABLES = frozenset({"verification", "fidelity", "mode_convergence"})
 FIGURE_KINDS = ("mean_snr", "periodic", "tip_path", "torque", "convergence", "transient")
 
 
@@ -89,6 +91,10 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
                 )
         for kind, names, registry in (("tables", table_names, TABLE_KINDS), ("figures", figure_names, FIGURE_KINDS)):
             for name, spec in study.get(kind, {}).items():
+                if kind == "tables" and name in RESERVED_TABLES:
+                    raise ConfigError(
+                        f"{source}: {where}.tables.{name}: name reserved for a built-in table {sorted(RESERVED_TABLES)}"
+                    )
                 if name in names:
                     raise ConfigError(f"{source}: {where}.{kind}.{name}: name already used by study '{names[name]}'")
                 names[name] = sid

@@ -18,22 +18,35 @@ Liouville diagnostic); only the arithmetic is organised differently:
 
 * the parts of :math:`P(t)` that do not depend on the mapped gains
   (:math:`M_L^{-1}`, :math:`C_L`, :math:`K_L` and the fixed gains at the
-  Magnus nodes) are computed once per map and step count; :math:`P(t)` of a
-  batch of gain sets is then an affine combination of cached matrices;
+  Magnus nodes, and the trace integral of each) are computed once per map and
+  step count; :math:`P(t)` of a batch of gain sets is then one batched product
+  of the gain values with the cached stack :math:`[P_0, \\partial P/\\partial g_x,
+  \\partial P/\\partial g_y]` (the closed loop is affine in the gains);
 * the system is scaled by a fixed diagonal similarity :math:`D` of powers of
   two (LAPACK ``gebal`` balancing of a representative :math:`|P|`), which is
   exact in floating point, leaves the multipliers and determinants unchanged
-  and lowers the 1-norm of the step exponents by two to three orders of
-  magnitude (the modal and joint coordinates have very different scales);
+  and lowers the norm of the step exponents by two to three orders of
+  magnitude (the modal and joint coordinates have very different scales:
+  1-norms ~2600 become ~12 for the single-link arm at :math:`\\Omega = 2\\pi`);
 * the step exponentials are taken by a degree-16 Taylor polynomial
   (Paterson-Stockmeyer: six matrix products) with scaling and squaring per
   matrix, truncation error below unit round-off, instead of the Pade(13)
   approximant with its linear solve;
-* the gain sets are processed in chunks sized to a memory budget
-  (``max_bytes``) so that the step stacks (steps, B, m, m) stay bounded.
+* the gain sets are processed in small chunks (32 for 4 states, 14 for 6) and
+  the period in aligned blocks of 64 steps, so the working arrays stay in the
+  processor cache (memory ~200 MB whatever the grid); the product tree is
+  that of :func:`flexstudy.floquet.tree_product` and the Liouville residual
+  uses the determinant of every step propagator, as the engine does.
+
+Against an extended-precision (80-bit) evaluation of the same Magnus product
+the fast path is accurate to ~1e-13 in :math:`|\\rho|_{\\max}`, the default engine
+to ~1e-10 (its Pade squarings of the unbalanced exponents lose digits); the
+two agree to ~1e-10, below the step-discretization error of the scheme (~1e-9).
 
 ``engine="default"`` evaluates the map with :func:`flexstudy.stability.floquet`
-instead (in the same chunks); the test suite checks that both agree.
+instead, in chunks sized to ``max_bytes`` (:func:`chunk_size`; the step stacks
+are (steps, B, m, m), peak memory ~550 MB with the default budget); the test
+suite checks that both engines agree.
 """
 
 from __future__ import annotations
@@ -54,7 +67,7 @@ __all__ = ["stability_map", "omega_sweep", "chunk_size", "DEFAULT_MAX_BYTES"]
 
 log = logging.getLogger(__name__)
 
-#: Default memory budget of the step stacks of one chunk, bytes (peak use stays below ~2x this).
+#: Default memory budget of the step stacks of one chunk of the default engine, bytes.
 DEFAULT_MAX_BYTES = 512 * 2**20
 
 #: Live stacks of shape (steps, B, m, m) at the peak of a chunk (nodes, exponents, Taylor powers).
@@ -341,8 +354,10 @@ def stability_map(arm, omega: float, base_gains: Mapping | None, x: str, y: str,
     x_values, y_values : array_like
         Grid values of ``x`` and ``y`` (SI units, e.g. N m/rad and N m s/rad).
     chunk : int, optional
-        Gain sets per batched Floquet call; by default chosen from ``max_bytes``
-        and the step count (:func:`chunk_size`).  The results do not depend on it.
+        Gain sets per batched Floquet call.  Default: 32 (4 states) or 14 (6
+        states) for the fast engine (cache-sized), :func:`chunk_size` of
+        ``max_bytes`` for the default engine.  The results do not depend on it
+        (to round-off).
     engine : {"fast", "default"}
         ``"fast"``: the cached, balanced evaluation of this module (see the
         module notes); ``"default"``: :func:`flexstudy.stability.floquet`.
@@ -352,7 +367,7 @@ def stability_map(arm, omega: float, base_gains: Mapping | None, x: str, y: str,
     method : {"magnus4", "magnus6"}, optional
         Default: ``arm.numerics["method"]``.
     max_bytes : int
-        Memory budget of the step stacks of one chunk.
+        Memory budget of the step stacks of one chunk of the default engine.
     logger : logging.Logger, optional
         Receives one progress line per chunk group.
 
@@ -363,7 +378,7 @@ def stability_map(arm, omega: float, base_gains: Mapping | None, x: str, y: str,
         ``y`` (gain values), the fixed gains, ``rho_max`` (–),
         ``liouville_residual`` (–) and ``steps`` (Magnus steps per period).
         ``df.attrs`` holds ``omega``, ``engine``, ``method``, ``seconds``
-        (wall time) and ``chunk`` (largest batch used).
+        (wall time), ``cpu_seconds`` (process CPU time) and ``chunk`` (largest batch used).
 
     Raises
     ------
@@ -398,7 +413,7 @@ def stability_map(arm, omega: float, base_gains: Mapping | None, x: str, y: str,
     m = 2 * arm.n
     rho = np.empty(npts)
     resid = np.empty(npts)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     used_chunk = 0
     if engine == "fast":
         eng = _GridFloquet(arm, omega, base, [x, y], np.abs(g).max(axis=0), method)
@@ -427,14 +442,15 @@ def stability_map(arm, omega: float, base_gains: Mapping | None, x: str, y: str,
             r = floquet(arm, omega, gains, steps=steps, method=method)
             rho[sl], resid[sl] = r.rho_max, r.liouville_residual
             per[sl] = getattr(r, "steps_used", np.full(g[sl].shape[0], r.steps))
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     cols = {x: g[:, 0], y: g[:, 1]}
     cols.update({k: np.full(npts, v) for k, v in base.items()})
     cols.update(rho_max=rho, liouville_residual=resid, steps=per.astype(np.int64))
     df = pd.DataFrame(cols)
-    df.attrs.update(omega=float(omega), engine=engine, method=method, seconds=seconds, chunk=int(used_chunk))
-    logger.info("stability map at Omega = %.6g rad/s: %d x %d points in %.2f s (%s engine)",
-                omega, xv.size, yv.size, seconds, engine)
+    df.attrs.update(omega=float(omega), engine=engine, method=method, seconds=seconds, cpu_seconds=cpu,
+                    chunk=int(used_chunk))
+    logger.info("stability map at Omega = %.6g rad/s: %d x %d points in %.2f s wall, %.2f s CPU (%s engine)",
+                omega, xv.size, yv.size, seconds, cpu, engine)
     return df
 
 

@@ -78,8 +78,12 @@ accelerations) and the force actually applied in the nonlinear simulation
 (N m for a revolute joint, N for the prismatic one), beside the amplitude of the
 flexible part of the predicted force :math:`\\max|\\tau_j - \\tau_j^R|`
 (``max_abs_tau_flex_<j>``; :math:`\\tau^R` is common to both and cancels) and
-the ratio ``rel_torque_diff_<j>``.  Both differences are second order in the
-perturbation, so halving y should quarter them.
+the ratio ``rel_torque_diff_<j>``.  The force difference has two parts, both
+second order in the perturbation: the terms of the nonlinear actuated rows that
+the linear model drops, which the inverse table keeps on the linear response
+(``tau`` minus :math:`\\tau^R - K_P y - K_D\\dot y` on the same response), and the
+change of :math:`K_P y + K_D\\dot y` between the linear and the nonlinear
+response.  :func:`verification_table` stacks the rows of several studies.
 """
 
 from __future__ import annotations
@@ -104,6 +108,7 @@ __all__ = [
     "simulate_nonlinear",
     "nonlinear_table",
     "verification_rows",
+    "verification_table",
 ]
 
 _LOG = logging.getLogger("flexstudy.nonlinear")
@@ -533,3 +538,33 @@ def verification_rows(arm, study: str, case: str, linear_periodic_df: pd.DataFra
         row[f"max_torque_diff_{j + 1}"] = diff
         row[f"rel_torque_diff_{j + 1}"] = ratio(diff, flex)
     return pd.DataFrame([row])
+
+
+def verification_table(rows) -> pd.DataFrame:
+    """Concatenate :func:`verification_rows` of several studies, columns in a fixed order.
+
+    Parameters
+    ----------
+    rows : iterable of DataFrame
+        One-row tables of :func:`verification_rows` (arms with different numbers of
+        coordinates or actuators may be mixed; their missing columns hold nulls).
+
+    Returns
+    -------
+    DataFrame
+        The case columns, then per coordinate i the ``*_y<i>`` and ``*_dy<i>`` columns,
+        then the tip columns, then per actuator j the force columns.
+    """
+    df = pd.concat(list(rows), ignore_index=True)
+    head = ["study", "case", "omega", "omega_over_pi", "rho_max", "periods", "settle_residual", "converged"]
+    n = max((int(c[len("max_abs_y"):]) for c in df.columns if c.startswith("max_abs_y")), default=0)
+    a = max((int(c[len("max_abs_tau_flex_"):]) for c in df.columns if c.startswith("max_abs_tau_flex_")), default=0)
+    cols = list(head)
+    for i in range(1, n + 1):
+        for name in ("y", "dy"):
+            cols += [f"max_abs_{name}{i}", f"max_abs_diff_{name}{i}", f"rel_diff_{name}{i}"]
+    cols += ["max_d_e_m", "max_tip_diff_m", "rel_tip_diff"]
+    for j in range(1, a + 1):
+        cols += [f"max_abs_tau{j}", f"max_abs_tau_flex_{j}", f"max_torque_diff_{j}", f"rel_torque_diff_{j}"]
+    cols += [c for c in df.columns if c not in cols]
+    return df[[c for c in cols if c in df.columns]]

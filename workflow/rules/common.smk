@@ -35,11 +35,17 @@ validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.yaml"))
 STUDIES = config["studies"]
 
 
+def _alternatives(kind):
+    """A regex matching exactly the configured table or figure names (so built-in outputs never match)."""
+    names = sorted(n for st in STUDIES.values() for n in st.get(kind, {}))
+    return "(?:" + "|".join(names) + ")" if names else "(?!)"
+
+
 wildcard_constraints:
     study="[a-z0-9_]+",
     case="[a-z0-9_]+",
-    table="[a-z0-9_]+",
-    figure="[a-z0-9_]+",
+    table=_alternatives("tables"),
+    figure=_alternatives("figures"),
 
 
 def arm_file(study):

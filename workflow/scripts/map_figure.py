@@ -46,48 +46,82 @@ def stability_figure():
         case += "; fixed at the designed " + ", ".join(f"{gain_label(g)} = {designed[g]:.4g}" for g in fixed)
     units = arm_labels(p["kind"])["gain_units"]
     title = f"{p['study']}: where in the ({gain_label(x)}, {gain_label(y)}) plane is the arm stable?"
+    # colour range from the decade below the smallest |rho|max (1e-3 .. 0.1) to 10
+    low = float(df["rho_max"].min())
+    vmin = float(np.clip(10.0 ** math.floor(math.log10(max(low, 1e-300))), 1e-3, 0.1))
     fig = fig_stability_map(df, x=x, y=y, rho_d=c["rho_d"], path=path, marks=marks, title=title, case=case,
-                            gain_units=units)
+                            gain_units=units, vmin=vmin, vmax=10.0)
     stable = (df["rho_max"] < 1.0).mean()
     log.info("case %s: %.1f %% of the grid stable; designed |rho|max target %g", c["case"], 100 * stable, c["rho_d"])
     return fig
 
 
+def unstable_intervals(w, rho, tol=1e-6):
+    """Intervals of ``w`` where ``rho > 1 + tol`` (from sample to sample)."""
+    bad = rho > 1.0 + tol
+    out, start = [], None
+    for i, b in enumerate(bad):
+        if b and start is None:
+            start = i
+        if start is not None and (not b or i == len(bad) - 1):
+            end = i if b else i - 1
+            out.append((float(w[start]), float(w[end]), float(rho[start:end + 1].max())))
+            start = None
+    return out
+
+
 def sweep_figure():
     df = read_parquet(sm.input.sweep)
     cases = p["cases"]
+    none = df[df["controller"] == "none"].sort_values("omega")
+    w, rho = none["omega_over_pi"].to_numpy(), none["rho_max"].to_numpy()
+    growth = np.log(rho) * none["omega"].to_numpy() / (2.0 * math.pi)  # Floquet exponent ln|rho| / T, 1/s
+    tongues = unstable_intervals(w, rho)
     with style_context():
         import matplotlib
 
         width, height = matplotlib.rcParams["figure.figsize"]
-        fig = Figure(figsize=(width, height * 1.2))
-        ax = fig.subplots()
-        none = df[df["controller"] == "none"].sort_values("omega")
-        ax.semilogy(none["omega_over_pi"], none["rho_max"], color="k", linewidth=1.6, label="uncontrolled")
+        fig = Figure(figsize=(width, height * 1.9))
+        ax_u, ax_g, ax_d = fig.subplots(3, 1, sharex=True, height_ratios=[1.0, 0.7, 1.3])
+        for a in (ax_u, ax_g):
+            for lo, hi, _ in tongues:
+                a.axvspan(lo, hi, color="C3", alpha=0.12, linewidth=0)
+        ax_u.semilogy(w, rho, color="k", linewidth=1.6)
+        ax_u.axhline(1.0, color="0.3", linestyle="--", linewidth=1.0)
+        ax_u.set_ylabel(r"$|\rho|_{\max}$ (–)")
+        ax_u.set_title("(a) uncontrolled arm (all gains zero); shaded: unstable, $|\\rho|_{\\max} > 1$")
+        ax_g.plot(w, growth, color="k", linewidth=1.4)
+        ax_g.axhline(0.0, color="0.3", linestyle="--", linewidth=1.0)
+        ax_g.set_ylabel(r"$\ln|\rho|_{\max}/T$ (1/s)")
+        ax_g.set_title("(b) uncontrolled arm: Floquet exponent (growth rate per second)")
         for i, case in enumerate(cases):
             d = df[(df["controller"] == "designed") & (df["case"] == case)].sort_values("omega")
             colour = f"C{i % 10}"
-            ax.semilogy(d["omega_over_pi"], d["rho_max"], color=colour, linewidth=1.1,
-                        label=f"designed for {case_label(p['omegas'][case])}")
-            ax.plot([p["omegas"][case] / math.pi], [p["rho_d"][case]], color=colour, marker="o",
-                    markeredgecolor="k", linestyle="none")
-        ax.axhline(1.0, color="0.3", linestyle="--", linewidth=1.0)
-        ax.set_xlim(df["omega_over_pi"].min(), df["omega_over_pi"].max())
-        ax.xaxis.set_major_locator(MultipleLocator(1.0))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:g}"))
-        ax.set_xlabel(r"$\Omega/\pi$ (rad/s)")
-        ax.set_ylabel(r"$|\rho|_{\max}$ (–), log scale")
-        handles, labels = ax.get_legend_handles_labels()
-        handles += [Line2D([], [], color="0.3", linestyle="--"),
-                    Line2D([], [], color="0.6", marker="o", markeredgecolor="k", linestyle="none")]
-        labels += [r"$|\rho|_{\max} = 1$ (stability boundary)", r"design point ($\Omega$, $\rho_d$)"]
+            ax_d.semilogy(d["omega_over_pi"], d["rho_max"], color=colour, linewidth=1.1,
+                          label=f"designed for {case_label(p['omegas'][case])}")
+            ax_d.plot([p["omegas"][case] / math.pi], [p["rho_d"][case]], color=colour, marker="o",
+                      markeredgecolor="k", linestyle="none")
+        ax_d.axhline(1.0, color="0.3", linestyle="--", linewidth=1.0)
+        ax_d.set_ylabel(r"$|\rho|_{\max}$ (–)")
+        ax_d.set_title(r"(c) closed loops with the designed gains of each case; ○ design point ($\Omega$, $\rho_d$)")
+        ax_d.set_xlim(w.min(), w.max())
+        ax_d.xaxis.set_major_locator(MultipleLocator(1.0))
+        ax_d.set_xlabel(r"$\Omega/\pi$ (rad/s)")
+        for a in (ax_u, ax_d):
+            a.yaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:g}"))
+        handles, labels = ax_d.get_legend_handles_labels()
+        handles.append(Line2D([], [], color="0.3", linestyle="--"))
+        labels.append(r"$|\rho|_{\max} = 1$ (stability boundary)")
         fig.legend(handles, labels, loc="outside lower center", ncols=2)
-        fig.suptitle(f"{p['study']}: largest Floquet multiplier versus the excitation frequency\n"
-                     "(parametric-resonance tongues of the uncontrolled arm)")
-    peaks = none["rho_max"].to_numpy()
-    inner = np.where((peaks[1:-1] > peaks[:-2]) & (peaks[1:-1] >= peaks[2:]) & (peaks[1:-1] > 1.0 + 1e-9))[0] + 1
-    log.info("uncontrolled local maxima of |rho|max (Omega/pi, |rho|max): %s",
-             [(round(float(none["omega_over_pi"].iloc[i]), 3), round(float(peaks[i]), 6)) for i in inner])
+        fig.suptitle(f"{p['study']}: largest Floquet multiplier modulus versus the excitation frequency")
+    log.info("uncontrolled: unstable Omega/pi intervals (from, to, largest |rho|max): %s",
+             [(round(lo, 3), round(hi, 3), round(r, 6)) for lo, hi, r in tongues])
+    log.info("uncontrolled Floquet exponent ln|rho|max/T in [%.4g, %.4g] 1/s", growth.min(), growth.max())
+    for case in cases:
+        d = df[(df["controller"] == "designed") & (df["case"] == case)]
+        log.info("designed for %s: |rho|max in [%.4g, %.4g] over the sweep; unstable intervals %s", case,
+                 d["rho_max"].min(), d["rho_max"].max(),
+                 unstable_intervals(d["omega_over_pi"].to_numpy(), d["rho_max"].to_numpy()))
     return fig
 
 

@@ -48,8 +48,8 @@ base = {g: v for g, v in designed.items() if g not in (x, y)}
 log.info("arm %s, case %s: Omega = %.10g rad/s, rho_d = %g; %s x %s grid %d x %d, fixed gains %s",
          arm.name, c["case"], c["omega"], c["rho_d"], x, y, points, points, base)
 df = stability_map(arm, c["omega"], base, x, y, xs, ys, logger=log)
-log.info("%d points in %.2f s (%s engine, chunks of %d); |rho|max in [%.4g, %.4g], %.1f %% of the grid stable; "
-         "largest Liouville residual %.2e", len(df), df.attrs["seconds"], df.attrs["engine"], df.attrs["chunk"],
+log.info("%d points in %.2f s wall, %.2f s CPU (%s engine, chunks of %d); |rho|max in [%.4g, %.4g], %.1f %% of the grid stable; "
+         "largest Liouville residual %.2e", len(df), df.attrs["seconds"], df.attrs["cpu_seconds"], df.attrs["engine"], df.attrs["chunk"],
          df["rho_max"].min(), df["rho_max"].max(), 100.0 * (df["rho_max"] < 1.0).mean(),
          df["liouville_residual"].max())
 meta = {"arm": arm.name, "case": c["case"], "omega": c["omega"], "rho_d": c["rho_d"], "x": x, "y": y,
