@@ -20,7 +20,8 @@ maps_targets = lambda: [  # noqa: E731
 ]
 
 
-# results/figures/{figure}.png of rule `figure` matches these names too
+# rule `figure` writes results/figures/{figure}.png too; its wildcard is restricted to the configured
+# figure names (common.smk), and these rule orders keep the outputs unambiguous should that change
 ruleorder: stability_figure > figure
 ruleorder: omega_sweep_figure > figure
 

@@ -51,6 +51,14 @@ def stability_figure():
     vmin = float(np.clip(10.0 ** math.floor(math.log10(max(low, 1e-300))), 1e-3, 0.1))
     fig = fig_stability_map(df, x=x, y=y, rho_d=c["rho_d"], path=path, marks=marks, title=title, case=case,
                             gain_units=units, vmin=vmin, vmax=10.0)
+    unstable = df[df["rho_max"] >= 1.0 - 1e-9]
+    if len(unstable) and np.all(unstable[x] == df[x].min()):
+        # no interior boundary: |rho|max reaches 1 only on the edge x = min (e.g. kp1 = 0, a rigid-body mode)
+        ax = fig.axes[0]
+        ax.text(0.98, 0.97, f"$|\\rho|_{{\\max}} < 1$ on the whole grid except {gain_label(x)} = {df[x].min():g},\n"
+                f"where $|\\rho|_{{\\max}}$ = {unstable['rho_max'].max():.6g} (no restoring force)",
+                transform=ax.transAxes, ha="right", va="top", fontsize=8,
+                bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.85})
     stable = (df["rho_max"] < 1.0).mean()
     log.info("case %s: %.1f %% of the grid stable; designed |rho|max target %g", c["case"], 100 * stable, c["rho_d"])
     return fig
@@ -86,7 +94,9 @@ def sweep_figure():
         for a in (ax_u, ax_g):
             for lo, hi, _ in tongues:
                 a.axvspan(lo, hi, color="C3", alpha=0.12, linewidth=0)
-        ax_u.semilogy(w, rho, color="k", linewidth=1.6)
+        ax_u.plot(w, rho, color="k", linewidth=1.6)
+        if rho.max() / rho.min() > 10.0:  # log scale only where |rho|max spans more than a decade
+            ax_u.set_yscale("log")
         ax_u.axhline(1.0, color="0.3", linestyle="--", linewidth=1.0)
         ax_u.set_ylabel(r"$|\rho|_{\max}$ (–)")
         ax_u.set_title("(a) uncontrolled arm (all gains zero); shaded: unstable, $|\\rho|_{\\max} > 1$")
@@ -97,7 +107,8 @@ def sweep_figure():
         for i, case in enumerate(cases):
             d = df[(df["controller"] == "designed") & (df["case"] == case)].sort_values("omega")
             colour = f"C{i % 10}"
-            ax_d.semilogy(d["omega_over_pi"], d["rho_max"], color=colour, linewidth=1.1,
+            ax_d.semilogy(d["omega_over_pi"], d["rho_max"], color=colour, linewidth=1.2,
+                          linestyle=("-", "--", "-.", ":", (0, (6, 2, 1, 2, 1, 2)), (0, (1, 3)))[i % 6],
                           label=f"designed for {case_label(p['omegas'][case])}")
             ax_d.plot([p["omegas"][case] / math.pi], [p["rho_d"][case]], color=colour, marker="o",
                       markeredgecolor="k", linestyle="none")
@@ -109,11 +120,12 @@ def sweep_figure():
         ax_d.set_xlabel(r"$\Omega/\pi$ (rad/s)")
         for a in (ax_u, ax_d):
             a.yaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:g}"))
+            a.yaxis.set_minor_formatter(FuncFormatter(lambda v, _p: ""))
         handles, labels = ax_d.get_legend_handles_labels()
         handles.append(Line2D([], [], color="0.3", linestyle="--"))
         labels.append(r"$|\rho|_{\max} = 1$ (stability boundary)")
         fig.legend(handles, labels, loc="outside lower center", ncols=2)
-        fig.suptitle(f"{p['study']}: largest Floquet multiplier modulus versus the excitation frequency")
+        fig.suptitle(rf"{p['study']}: $|\rho|_{{\max}}$ versus the excitation frequency $\Omega$")
     log.info("uncontrolled: unstable Omega/pi intervals (from, to, largest |rho|max): %s",
              [(round(lo, 3), round(hi, 3), round(r, 6)) for lo, hi, r in tongues])
     log.info("uncontrolled Floquet exponent ln|rho|max/T in [%.4g, %.4g] 1/s", growth.min(), growth.max())
