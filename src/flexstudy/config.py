@@ -26,6 +26,11 @@ RESERVED_TABLES = frozenset({"verification", "fidelity", "mode_convergence"})
 FIGURE_KINDS = ("mean_snr", "periodic", "tip_path", "torque", "convergence", "transient")
 
 
+def _gain_key(item):
+    name = item[0]
+    return (0 if name.startswith("kp") else 1, int(name[2:]) if name[2:].isdigit() else 0, name)
+
+
 def case_omega(case: dict) -> float:
     """Omega of a case, rad/s (``omega`` or ``omega_over_pi`` times pi)."""
     return float(case["omega"]) if "omega" in case else math.pi * float(case["omega_over_pi"])
@@ -39,7 +44,10 @@ def resolve_study(study: dict, case_id: str) -> dict:
         "case": case_id,
         "omega": case_omega(case),
         "rho_d": float(case["rho_d"]),
-        "levels": {k: [float(v) for v in vals] for k, vals in case.get("levels", tag.get("levels", {})).items()},
+        # factors in the canonical order kp1, kp2, ..., kd1, kd2, ... (the L9 column of each gain
+        # must not depend on the order of keys in the YAML file)
+        "levels": {k: [float(v) for v in vals]
+                   for k, vals in sorted(case.get("levels", tag.get("levels", {})).items(), key=_gain_key)},
         "iterations": int(case.get("iterations", tag.get("iterations", 60))),
         "tolerance": float(case.get("tolerance", tag.get("tolerance", 1e-6))),
         "refine": case.get("refine"),
