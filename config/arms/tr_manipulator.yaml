@@ -27,6 +27,8 @@ motion:
 numerics:
   method: magnus4
   min_steps: 1024           # Magnus steps per period, at least (stiff gain sets get more)
-  stiffness_theta: 12       # steps >= T * max spectral radius of P(t) / theta
+  stiffness_theta: 12       # steps >= T * max spectral radius of P(t) / theta.  For the stiffest Table 3
+                            # trials (kd2 = 35, log det Phi = -5.7e5) the Liouville residual is 4e-9, the
+                            # rounding floor of a logarithm that large (theta = 8 gives 6e-9, not less)
   periodic_points: 401
   periodic_substeps: 64      # Magnus steps between output points (velocities to ~1e-7)
