@@ -114,7 +114,7 @@ rule hifi_case:
     resources:
         runtime=30,
     conda:
-        "../envs/flexstudy.yaml"
+        "../envs/hifi.yaml"
     script:
         "../scripts/fidelity_hifi.py"
 
