@@ -73,8 +73,13 @@ rule mode_convergence_table:
         [f"results/{sid}/mode_convergence/{cid}.parquet" for sid in FIDELITY_STUDIES for cid in STUDIES[sid]["cases"]],
     output:
         parquet="results/tables/mode_convergence.parquet",
-        markdown="results/tables/mode_convergence.md",
-        figure=report("results/figures/mode_convergence.png", caption="../report/figure.rst", category="Figures",
+        markdown=report(
+            "results/tables/mode_convergence.md",
+            caption="../report/mode_convergence.rst",
+            category="Beyond the papers",
+            subcategory="Mode convergence",
+        ),
+        figure=report("results/figures/mode_convergence.png", caption="../report/mode_convergence.rst", category="Beyond the papers",
                       subcategory="fidelity"),
     log:
         "logs/tables/mode_convergence.log",
@@ -90,7 +95,12 @@ rule fidelity_table:
         hifi=hifi_inputs,
     output:
         parquet="results/tables/fidelity.parquet",
-        markdown="results/tables/fidelity.md",
+        markdown=report(
+            "results/tables/fidelity.md",
+            caption="../report/fidelity.rst",
+            category="Beyond the papers",
+            subcategory="Model fidelity",
+        ),
     log:
         "logs/tables/fidelity.log",
     conda:

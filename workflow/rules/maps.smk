@@ -72,7 +72,12 @@ rule stability_figure:
         gains="results/{study}/gains/{case}.parquet",
         levels="results/{study}/taguchi_levels/{case}.parquet",
     output:
-        "results/figures/{study}_stability_{case}.png",
+        report(
+            "results/figures/{study}_stability_{case}.png",
+            caption="../report/stability.rst",
+            category="Beyond the papers",
+            subcategory="Stability maps",
+        ),
     params:
         figure=lambda w: {
             "kind_of_figure": "stability",
@@ -94,7 +99,12 @@ rule omega_sweep_figure:
     input:
         sweep="results/{study}/omega_sweep.parquet",
     output:
-        "results/figures/{study}_omega_sweep.png",
+        report(
+            "results/figures/{study}_omega_sweep.png",
+            caption="../report/omega_sweep.rst",
+            category="Beyond the papers",
+            subcategory="Omega sweeps",
+        ),
     params:
         figure=lambda w: {
             "kind_of_figure": "omega_sweep",

@@ -49,7 +49,12 @@ rule verification:
         nonlinear=[f"results/{sid}/nonlinear/{cid}.parquet" for sid, cid in VERIFICATION_CASES],
     output:
         parquet="results/tables/verification.parquet",
-        markdown="results/tables/verification.md",
+        markdown=report(
+            "results/tables/verification.md",
+            caption="../report/verification.rst",
+            category="Beyond the papers",
+            subcategory="Nonlinear check",
+        ),
     params:
         studies=VERIFICATION_STUDIES,
         cases=[[sid, cid] for sid, cid in VERIFICATION_CASES],
