@@ -154,7 +154,8 @@ def test_interrupted_run_resumes_to_identical_results(smoke_run, tmp_path, sig):
         # a killed Snakemake cannot release its lock; the documented recovery is --unlock
         _run(tmp_path, "--unlock", configfile=SMOKE_SINGLE)
     _run(tmp_path, "-j2", "--rerun-incomplete", configfile=SMOKE_SINGLE)
-    ours = _digests(tmp_path)
+    # verification.parquet aggregates every study of the config, so it differs for the single-link subset
+    ours = {k: v for k, v in _digests(tmp_path).items() if k != "tables/verification.parquet"}
     ref = _digests(smoke_run)
     assert ours and all(ref[k] == v for k, v in ours.items()), sorted(k for k, v in ours.items() if ref.get(k) != v)
 
