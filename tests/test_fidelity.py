@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from linearization import assert_mck_match
 from scipy.integrate import quad
 from scipy.linalg import eigh
 from scipy.optimize import brentq
@@ -204,17 +205,6 @@ def test_potential_with_options_is_consistent(data):
 
 
 # ---------------------------------------------------------------- linearization with options on
-def _numerical_linearization(arm, q0, qd0, qdd0, hq=1e-5, hv=1e-3, ha=1.0):
-    n = arm.n
-    I = np.eye(n)
-    Q = arm.generalized_forces
-    rep = lambda v: np.repeat(v[None], n, axis=0)  # noqa: E731
-    M = (Q(rep(q0), rep(qd0), qdd0 + ha * I) - Q(rep(q0), rep(qd0), qdd0 - ha * I)).T / (2 * ha)
-    C = (Q(rep(q0), qd0 + hv * I, rep(qdd0)) - Q(rep(q0), qd0 - hv * I, rep(qdd0))).T / (2 * hv)
-    K = (Q(q0 + hq * I, rep(qd0), rep(qdd0)) - Q(q0 - hq * I, rep(qd0), rep(qdd0))).T / (2 * hq)
-    return M, C, K
-
-
 @pytest.mark.parametrize("n_modes,options", [(1, GS), (4, BEST), (2, {"geometric_stiffness": False, "foreshortening": True})])
 def test_linear_matrices_with_options_match_numerical_linearization(data, n_modes, options):
     arm = arm_variant(data, n_modes, options)
@@ -224,11 +214,8 @@ def test_linear_matrices_with_options_match_numerical_linearization(data, n_mode
     qR, qdR, qddR = arm.fundamental(t, omega)
     paper = arm_variant(data, n_modes, OFF)
     KP = paper.linear_matrices(t, omega)[2]
+    assert_mck_match(arm, t, omega, ML, CL, KL)
     for k in range(t.size):
-        M, C, K = _numerical_linearization(arm, qR[k], qdR[k], qddR[k])
-        np.testing.assert_allclose(ML[k], M, rtol=1e-9, atol=1e-12 * np.abs(M).max())
-        np.testing.assert_allclose(CL[k], C, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(C).max()))
-        np.testing.assert_allclose(KL[k], K, rtol=1e-6, atol=1e-7 * max(1.0, np.abs(K).max()))
         Q0 = arm.generalized_forces(qR[k : k + 1], qdR[k : k + 1], qddR[k : k + 1])[0]
         tauR = arm.rigid_actuator_forces(t[k : k + 1], omega)[0]
         np.testing.assert_allclose(hL[k], -(Q0 - np.r_[tauR, np.zeros(n_modes)]), rtol=1e-12,

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from linearization import assert_mck_match
 
 import flexstudy
 from flexstudy import ConfigError
@@ -207,21 +208,6 @@ def test_equations_of_motion_from_lagrangian(arms, name):
 
 
 # ---------------------------------------------------------------- linearization
-def _numerical_linearization(arm, q0, qd0, qdd0, hq=1e-5, hv=1e-3, ha=1.0):
-    """Central differences of Q(q, qd, qdd) (Q is linear in qdd and quadratic in qd)."""
-    n = arm.n
-    I = np.eye(n)
-
-    def Q(q, qd, qdd):
-        return arm.generalized_forces(q, qd, qdd)
-
-    rep = lambda v: np.repeat(v[None], n, axis=0)  # noqa: E731
-    M = (Q(rep(q0), rep(qd0), qdd0 + ha * I) - Q(rep(q0), rep(qd0), qdd0 - ha * I)).T / (2 * ha)
-    C = (Q(rep(q0), qd0 + hv * I, rep(qdd0)) - Q(rep(q0), qd0 - hv * I, rep(qdd0))).T / (2 * hv)
-    K = (Q(q0 + hq * I, rep(qd0), rep(qdd0)) - Q(q0 - hq * I, rep(qd0), rep(qdd0))).T / (2 * hq)
-    return M, C, K
-
-
 def _rigid_closed_form(arm, t, omega):
     """Rigid actuator forces in closed form, from the parameters only.
 
@@ -265,13 +251,8 @@ def test_linear_matrices_match_numerical_linearization(arms, name):
     qR, qdR, qddR = arm.fundamental(t, omega)
     tauR = _rigid_closed_form(arm, t, omega)
     na = arm.n_actuated
+    assert_mck_match(arm, t, omega, ML, CL, KL)
     for k in range(t.size):
-        M, C, K = _numerical_linearization(arm, qR[k], qdR[k], qddR[k])
-        np.testing.assert_allclose(ML[k], M, rtol=1e-9, atol=1e-12 * np.abs(M).max())
-        np.testing.assert_allclose(CL[k], C, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(C).max()))
-        # K spans EI k* (1.6e4 for the single link) down to O(1e-3) gravity terms:
-        # absolute tolerance from the round-off of the differences, eps |Q| / hq ~ 1e-9
-        np.testing.assert_allclose(KL[k], K, rtol=1e-6, atol=1e-7 * max(1.0, np.abs(K).max()))
         Q0 = arm.generalized_forces(qR[k : k + 1], qdR[k : k + 1], qddR[k : k + 1])[0]
         expected_h = -(Q0 - np.concatenate([tauR[k], np.zeros(arm.n_modes)]))
         np.testing.assert_allclose(hL[k], expected_h, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(Q0).max()))
