@@ -484,10 +484,15 @@ def test_tr_table_4_paper(tr_table_4, tr_table4_trials_7_9_dop853):
 
 def test_tr_table_4_liouville(tr_arm, tr_table_4):
     assert_liouville(tr_table_4)
-    # the stiff trials 3, 4 and 8 (kd2 = 35) get ~47000 steps by the stiffness rule
+    # magnus4 has no stiffness rule: the stiff trials 3, 4 and 8 (kd2 = 35) get their steps from
+    # the error estimate, fewer than h rho(P) <= theta would ask (~47000), and keep the Liouville
+    # identity (step determinants from the Taylor factors)
     steps = tr_table_4.steps_used
     assert np.all(steps >= 2 * tr_arm.numerics["min_steps"])
-    assert np.all(steps[[2, 3, 7]] > 40000)
+    gains = {g: np.asarray(v)[[2, 3, 7]] for g, v in _tr_table_3_gains(tr_arm).items()}
+    rule = required_steps(closed_loop(tr_arm, np.pi, gains), theta=tr_arm.numerics["stiffness_theta"])
+    assert np.all(rule > 40000)
+    assert np.all(steps[[2, 3, 7]] < rule)
     assert np.all(tr_table_4.error_estimate <= tr_arm.numerics["tol"])
 
 
@@ -554,15 +559,22 @@ def test_floquet_result_for_evaluate_protocol(single_link_arm):
 
 # ---------------------------------------------------------------- (k) the error estimate is honest
 def _converged_rho(arm, omega, gains, steps_used, tol):
-    """|rho|max by magnus6 at four times the accepted step count of each entry.
+    """|rho|max by magnus6 at four times the accepted step count of each entry, and at least the
+    count of its stiffness rule (h rho(P) <= theta, which magnus6 needs on the stiff loops).
 
-    Its own error estimate (against its half-step partner) must be below tol / 100.
+    Its own error estimate (against its half-step partner) must be below tol / 100; the count is
+    doubled (up to 4 times) until it is.
     """
     out = np.empty(len(steps_used))
-    for n in np.unique(steps_used):
-        idx = np.where(steps_used == n)[0]
-        r = flexstudy.floquet(arm, omega, {k: np.asarray(v)[idx] for k, v in gains.items()},
-                              steps=4 * int(n), method="magnus6")
+    rule = required_steps(closed_loop(arm, omega, gains), theta=arm.numerics["stiffness_theta"], method="magnus6")
+    ref_steps = np.maximum(4 * np.asarray(steps_used), rule)
+    for n in np.unique(ref_steps):
+        idx = np.where(ref_steps == n)[0]
+        sub = {k: np.asarray(v)[idx] for k, v in gains.items()}
+        for k in range(5):
+            r = flexstudy.floquet(arm, omega, sub, steps=int(n) * 2**k, method="magnus6")
+            if np.all(r.error_estimate < tol / 100 * np.maximum(1.0, r.rho_max)):
+                break
         assert np.all(r.error_estimate < tol / 100 * np.maximum(1.0, r.rho_max)), r.error_estimate
         out[idx] = r.rho_max
     return out

@@ -76,14 +76,19 @@ def test_map_independent_of_grid(single_link_arm, sl_map):
     np.testing.assert_array_equal(df["steps"].to_numpy(), sub["steps"].to_numpy())
 
 
-def test_stiff_gains_get_more_steps(single_link_arm):
-    """Stiff gain sets get the steps of the stiffness rule (the eigenvalue branch)."""
+def test_stiff_gains_accuracy(single_link_arm):
+    """A very stiff gain set (kd1 = 3000): magnus4 takes its steps from the error estimate alone
+    (no stiffness rule) and agrees with magnus6 under its stiffness rule (h rho(P) <= theta)."""
+    gains = {"kp1": [10.0, 10.0], "kd1": [5.0, 3000.0]}
     df = maps.stability_map(single_link_arm, 2 * np.pi, None, "kp1", "kd1", [10.0], [5.0, 3000.0])
-    r = flexstudy.floquet(single_link_arm, 2 * np.pi, {"kp1": [10.0, 10.0], "kd1": [5.0, 3000.0]}, tol=1e-7)
+    r = flexstudy.floquet(single_link_arm, 2 * np.pi, gains, tol=1e-7)
     np.testing.assert_array_equal(df["steps"], r.steps_used)
-    stiff = required_steps(closed_loop(single_link_arm, 2 * np.pi, {"kp1": [10.0], "kd1": [3000.0]}))[0]
-    assert df["steps"].iloc[1] >= stiff > 1000
     np.testing.assert_allclose(df["rho_max"], r.rho_max, rtol=1e-12, atol=1e-13)
+    ref = flexstudy.floquet(single_link_arm, 2 * np.pi, gains, tol=1e-10, method="magnus6")
+    rule = required_steps(closed_loop(single_link_arm, 2 * np.pi, gains), method="magnus6")
+    assert np.all(ref.steps_used >= rule) and rule[1] > 1000
+    np.testing.assert_array_less(np.abs(df["rho_max"] - ref.rho_max), 1e-7)
+    assert np.all(df["liouville_residual"] < 1e-8)
 
 
 def test_fixed_steps(single_link_arm):

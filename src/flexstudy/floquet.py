@@ -71,7 +71,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConfigError, NumericalError
-from .expm import Workspace, expm_stack
+from . import kernels as _kernels
 
 __all__ = [
     "FloquetResult",
@@ -95,15 +95,13 @@ _S15 = np.sqrt(15.0)
 
 #: Samples per period of the balancing and of the stiffness rule.
 _SAMPLES = 64
-#: Bytes of one (chunk, block steps, m, m) stack: fits the per-core L2 cache with the other live arrays.
-_CACHE_BYTES = 2**18
+#: Bytes of the pieces (or node values) of one block of steps: they stay in the per-core L2 cache
+#: while the kernel runs through the batch entries.
+_BLOCK_BYTES = 2**18
 #: Largest cache of affine pieces at the Magnus nodes within one call, bytes.
 _PIECE_CACHE_BYTES = 2**26
 #: Largest step count whose pieces are cached across calls.
 _RAW_MAX_STEPS = 8192
-#: Below this sum of tr(Omega) over a pair of steps, its product is too ill-conditioned for its determinant:
-#: per-step determinants instead.
-_PAIR_TRACE_FLOOR = -8.0
 #: Up front, the stiffness rule takes eigenvalues only where the norm bound asks for more steps than
 #: this; the other entries are checked against their accepted count at the end (rarely binding).
 _EIG_CHECK_STEPS = 256
@@ -117,8 +115,6 @@ _STIFF_PARTNER = 8
 MAX_STEPS = 2**21
 
 
-#: Matrices per chunk of the monodromy kernel (a (chunk, m, m) stack of this many bytes stays in cache).
-_CHUNK_BYTES = 2**19
 #: Cache of affine pieces across calls (same arm, Omega and time grid), bytes.
 _RAW_LIMIT = 2**27
 _RAW_CACHE: OrderedDict = OrderedDict()
@@ -147,48 +143,33 @@ def _cached(aff, tag, compute):
 
 
 def _scaled(g, scale):
-    """(nt, K, m, m) pieces -> (K, nt * m * m) with the balancing similarity applied."""
-    g = np.ascontiguousarray((g * scale).swapaxes(0, 1))
-    return g.reshape(g.shape[0], -1)
-
-
-def _comm(a, b):
-    return a @ b - b @ a
-
-
-def _magnus4(A, h):
-    a1, a2 = A[..., 0, :, :], A[..., 1, :, :]
-    return 0.5 * h * (a1 + a2) + (_S3 * h * h / 12.0) * _comm(a2, a1)
-
-
-def _magnus6(A, h):
-    a1, a2, a3 = A[..., 0, :, :], A[..., 1, :, :], A[..., 2, :, :]
-    al1 = h * a2
-    al2 = (_S15 * h / 3.0) * (a3 - a1)
-    al3 = (10.0 * h / 3.0) * (a3 - 2.0 * a2 + a1)
-    c1 = _comm(al1, al2)
-    c2 = -(1.0 / 60.0) * _comm(al1, 2.0 * al3 + c1)
-    return al1 + al3 / 12.0 + (1.0 / 240.0) * _comm(-20.0 * al1 - al3 + c1, al2 + c2)
+    """(nt, K, m, m) pieces with the balancing similarity applied (contiguous, the kernels' layout)."""
+    return np.ascontiguousarray(g * scale)
 
 
 @dataclass(frozen=True)
 class MagnusMethod:
-    """A Magnus integrator: Gauss nodes in [0, 1], order, and the step exponent.
+    """A Magnus integrator: Gauss nodes in [0, 1], order, and its step exponent in the kernels.
 
-    ``exponent(A, h)`` maps the values of :math:`P` at the nodes of each step,
-    shape (..., nodes, m, m), to the step exponents :math:`\\Omega` (..., m, m).
+    ``kernel_id`` selects the step exponent in the compiled kernels
+    (:mod:`flexstudy.kernels`, ``_exponent``), from the values of :math:`P` at the
+    nodes of each step.  ``stiffness_rule``: whether the
+    accepted step count must also satisfy :math:`h\\max_t\\rho(P) \\le \\theta`
+    (see the module notes).
     """
 
     name: str
     nodes: np.ndarray
     order: int
-    exponent: object
+    kernel_id: int
+    stiffness_rule: bool = False
 
 
 #: Registry of integrators: name -> MagnusMethod.
 METHODS = {
-    "magnus4": MagnusMethod("magnus4", np.array([0.5 - _S3 / 6.0, 0.5 + _S3 / 6.0]), 4, _magnus4),
-    "magnus6": MagnusMethod("magnus6", np.array([0.5 - _S15 / 10.0, 0.5, 0.5 + _S15 / 10.0]), 6, _magnus6),
+    "magnus4": MagnusMethod("magnus4", np.array([0.5 - _S3 / 6.0, 0.5 + _S3 / 6.0]), 4, 4),
+    "magnus6": MagnusMethod("magnus6", np.array([0.5 - _S15 / 10.0, 0.5, 0.5 + _S15 / 10.0]), 6, 6,
+                            stiffness_rule=True),
 }
 
 
@@ -379,7 +360,6 @@ class _Engine:
         if aff is None and isinstance(system, AffineSystem):
             aff = system
         self.aff = aff
-        self.work = Workspace()
         self._piece_cache = {}
         self._piece_bytes = 0
         ts = (np.arange(_SAMPLES) + 0.5) * self.period / _SAMPLES
@@ -431,11 +411,10 @@ class _Engine:
 
     def nodes_P(self, idx, t, pieces=None):
         """Scaled :math:`P` of entries ``idx`` at times ``t``: (b, nt, m, m)."""
-        m = self.m
         if self.aff is not None:
             if pieces is None:
                 pieces = self._pieces(t)
-            return (self._coef[idx] @ pieces).reshape(len(idx), len(t), m, m)
+            return np.tensordot(self._coef[idx], pieces, axes=([1], [1]))
         p = self._raw_P(idx, t)
         self._check(p, "state matrix P(t)", idx)
         return np.ascontiguousarray(p.transpose(1, 0, 2, 3)) * self.scale
@@ -495,6 +474,32 @@ class _Engine:
             self._piece_bytes += pieces.nbytes
         return pieces
 
+    def _block(self, steps: int):
+        """Steps per block of the kernel: the block's pieces (or values) stay in the L2 cache."""
+        per_step = self.method.nodes.size * self.m * self.m * 8 * (self._coef.shape[1] if self.aff is not None else 1)
+        return max(16, _BLOCK_BYTES // per_step)
+
+    def _propagate(self, idx, t0, steps, k0, k1, h, group, phi, ld, out, logdet):
+        """Advance entries ``idx`` (their ``phi``, ``ld``, ``out`` rows) over steps k0..k1 of a grid from t0."""
+        meth, m = self.method, self.m
+        nodes = meth.nodes
+        nn = nodes.size
+        mid = meth.kernel_id
+        tt = (t0 + h * (np.arange(k0, k1)[:, None] + nodes[None, :])).ravel()
+        if self.aff is not None:
+            pieces = self._cached_pieces((steps, t0, h, k0, k1), tt)
+            G = pieces.reshape(k1 - k0, nn, pieces.shape[1], m, m)
+            coef = np.ascontiguousarray(self._coef[idx])
+            _kernels.kernels(m).propagate_affine(coef, G, h, mid, k0, group, phi, ld, out, logdet)
+        else:
+            for c0 in range(0, len(idx), 256):
+                sel = idx[c0:c0 + 256]
+                V = self.nodes_P(sel, tt).reshape(len(sel), k1 - k0, nn, m, m)
+                sl = slice(c0, c0 + len(sel))
+                p, l, o = phi[sl], ld[sl], out[sl]
+                _kernels.kernels(m).propagate_values(V, h, mid, k0, group, p, l, o, logdet)
+                phi[sl], ld[sl], out[sl] = p, l, o
+
     def products(self, idx, t0: float, t1: float, steps: int, group: int):
         """Scaled products of runs of ``group`` step propagators over [t0, t1] (``steps`` uniform steps).
 
@@ -503,105 +508,44 @@ class _Engine:
         ndarray, shape (b, steps // group, m, m)
             Product ``k`` propagates from :math:`t_0 + k\\,\\text{group}\\,h` over ``group`` steps.
         """
-        meth, m = self.method, self.m
-        nodes = meth.nodes
-        nn = nodes.size
+        m = self.m
         h = (t1 - t0) / steps
-        per = max(group, (max(64, _CHUNK_BYTES // (m * m * 8)) // group) * group)  # steps per block
+        per = max(group, (self._block(steps) // group) * group)
+        idx = np.asarray(idx)
         out = np.empty((len(idx), steps // group, m, m))
-        for c0 in range(len(idx)):
-            sel = idx[c0:c0 + 1]
+        phi = np.empty((len(idx), m, m))
+        ld = np.zeros(len(idx))
+        with np.errstate(over="ignore", invalid="ignore"):
             for k0 in range(0, steps, per):
-                k1 = min(steps, k0 + per)
-                tt = (t0 + h * (np.arange(k0, k1)[:, None] + nodes[None, :])).ravel()
-                pieces = self._cached_pieces((steps, t0, t1, k0, k1), tt) if self.aff is not None else None
-                A = self.nodes_P(sel, tt, pieces).reshape(k1 - k0, nn, m, m)
-                E = expm_stack(meth.exponent(A, h), self.work)
-                out[c0, k0 // group:k1 // group] = tree_product(E.reshape(-1, group, m, m), axis=1)
+                self._propagate(idx, t0, steps, k0, min(steps, k0 + per), h, group, phi, ld, out, False)
         return out
 
     def monodromies(self, idx, n_per):
         """Scaled :math:`\\Phi(T)` and :math:`\\log|\\det\\Phi|` of entries ``idx``, entry ``i`` with ``n_per[i]`` steps.
 
-        All entries share each chunk of the kernel whatever their step counts:
-        the step matrices of a chunk (several entries, or a block of the steps of a
-        long one) form one stack for the exponent and the exponential; each
-        entry's steps are then multiplied by a balanced tree (products of blocks
-        in order).  A result does not depend on the other entries.
+        Entries of equal step count share the pieces of each block of steps; the
+        compiled kernel (:mod:`flexstudy.kernels`) advances one entry at a time over
+        a block (exponent, exponential, log-determinant of the step propagator by
+        LU, product).  A result does not depend on the other entries.
         """
-        meth, m = self.method, self.m
-        nodes = meth.nodes
-        nn = nodes.size
-        J = max(64, _CHUNK_BYTES // (m * m * 8))
-        idx, n_per = np.asarray(idx), np.asarray(n_per, dtype=np.int64)
-        order = np.lexsort((idx, n_per))
-        ent, ns = idx[order], n_per[order]
-        segs = []  # (position in sorted order, steps, k0, k1)
-        for j, n in enumerate(ns.tolist()):
-            segs.extend((j, n, k0, min(n, k0 + J)) for k0 in range(0, n, J))
-        phi = np.empty((len(ent), m, m))
-        ld = np.zeros(len(ent))
-        i = 0
-        while i < len(segs):
-            # a chunk: consecutive segments with at most J steps in all; groups of equal (n, k0, k1)
-            groups, total = [], 0
-            while i < len(segs) and (total == 0 or total + segs[i][3] - segs[i][2] <= J):
-                j, n, k0, k1 = segs[i]
-                if groups and groups[-1][:3] == (n, k0, k1):
-                    groups[-1][3].append(j)
-                else:
-                    groups.append((n, k0, k1, [j]))
-                total += k1 - k0
-                i += 1
-            A = np.empty((total, nn, m, m))
-            hh = np.empty(total)
-            off = 0
-            for n, k0, k1, js in groups:
-                h = self.period / n
-                tt = (h * (np.arange(k0, k1)[:, None] + nodes[None, :])).ravel()
-                pieces = self._cached_pieces((n, 0.0, self.period, k0, k1), tt) if self.aff is not None else None
-                vals = self.nodes_P(ent[js], tt, pieces)
-                L = len(js) * (k1 - k0)
-                A[off:off + L] = vals.reshape(L, nn, m, m)
-                hh[off:off + L] = h
-                off += L
-            with np.errstate(over="ignore", invalid="ignore"):  # a coarse count may blow up: est = inf
-                self._chunk_products(A, hh, groups, phi, ld)
-        out_phi, out_ld = np.empty_like(phi), np.empty_like(ld)
-        out_phi[order], out_ld[order] = phi, ld
-        return out_phi, out_ld
-
-    def _chunk_products(self, A, hh, groups, phi, ld):
-        """Exponent, exponential and per-entry products of one chunk (see :meth:`monodromies`)."""
         m = self.m
-        om = self.method.exponent(A, hh[:, None, None])
-        tr = np.einsum("jii->j", om)
-        E = expm_stack(om, self.work)
-        off = 0
-        for n, k0, k1, js in groups:
-            b, ln = len(js), k1 - k0
-            Eg = E[off:off + b * ln].reshape(b, ln, m, m)
-            if ln % 2:
-                prod = tree_product(Eg, axis=1)
-                lb = np.linalg.slogdet(Eg)[1].sum(axis=1)
-            else:
-                # log det from the products of step pairs (well conditioned, unlike the
-                # product over the period, whose small singular values are lost to round-off);
-                # from single steps where a pair is stiff
-                pairs = Eg[:, 1::2] @ Eg[:, 0::2]
-                prod = tree_product(pairs, axis=1)
-                stiff = (tr[off:off + b * ln].reshape(b, ln // 2, 2).sum(axis=2) < _PAIR_TRACE_FLOOR).any(axis=1)
-                lb = np.empty(b)
-                if (~stiff).any():
-                    lb[~stiff] = np.linalg.slogdet(pairs[~stiff])[1].sum(axis=1)
-                if stiff.any():
-                    lb[stiff] = np.linalg.slogdet(Eg[stiff])[1].sum(axis=1)
-            off += b * ln
-            if k0 == 0:
-                phi[js], ld[js] = prod, lb
-            else:
-                phi[js] = prod @ phi[js]
-                ld[js] += lb
+        idx, n_per = np.asarray(idx), np.asarray(n_per, dtype=np.int64)
+        phi = np.empty((len(idx), m, m))
+        ld = np.zeros(len(idx))
+        phi[:] = np.eye(m)
+        dummy = np.empty((len(idx), 0, m, m))
+        for n in np.unique(n_per):
+            n = int(n)
+            pos = np.where(n_per == n)[0]
+            ent = idx[pos]
+            p, l = phi[pos], ld[pos]
+            h = self.period / n
+            per = self._block(n)
+            with np.errstate(over="ignore", invalid="ignore"):  # a coarse count may blow up: est = inf
+                for k0 in range(0, n, per):
+                    self._propagate(ent, 0.0, n, k0, min(n, k0 + per), h, 0, p, l, dummy[pos], True)
+            phi[pos], ld[pos] = p, l
+        return phi, ld
 
     def unscale(self, a):
         """:math:`D\\tilde A D^{-1}` (exact)."""
@@ -712,8 +656,8 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         raise ConfigError(f"`steps` must be a whole number >= 2; got {steps!r}")
     if steps is None and (tol is None or not np.isfinite(tol) or tol <= 0):
         raise ConfigError(f"`tol` must be a finite number > 0 (absolute accuracy of |rho|max); got {tol!r}")
-    if not (np.isfinite(theta) and theta > 0):
-        raise ConfigError(f"`theta` must be a finite number > 0; got {theta!r}")
+    if theta is not None and not (np.isfinite(theta) and theta > 0):
+        raise ConfigError(f"`theta` must be a finite number > 0 or None; got {theta!r}")
     if int(min_steps) != min_steps or min_steps < 2:
         raise ConfigError(f"`min_steps` must be a whole number >= 2; got {min_steps!r}")
     eng = _Engine(system, meth, context)
@@ -735,7 +679,11 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         tol_out = None
     else:
         # the stiffness rule: exact where the norm bound asks for many steps; elsewhere checked at the end
-        stiff, exact = eng.stiff_steps(theta, exact_above=_EIG_CHECK_STEPS)
+        if theta is None or not meth.stiffness_rule:
+            theta = None
+            stiff, exact = np.zeros(B), np.zeros(B, dtype=bool)
+        else:
+            stiff, exact = eng.stiff_steps(theta, exact_above=_EIG_CHECK_STEPS)
         n1 = _round_steps(np.maximum(2 * int(min_steps), np.where(exact, stiff, 0.0)))
         n1 = np.minimum(n1, _round_steps(max_steps))
         # where the stiffness rule sets the count it is far finer than the accuracy needs: the
@@ -759,6 +707,12 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             sub = np.where(active)[0]
             grow = np.clip((_SAFETY * est[sub] / tol_b[sub]) ** (1.0 / q[sub]), 2.0, _MAX_RATIO)
             n_new = np.minimum(_round_steps(n1[sub] * np.where(np.isfinite(grow), grow, 2.0)), cap)
+            # where the current count blew up (a stiff loop at too coarse steps) it cannot be the
+            # partner of the estimate: the new count gets a fresh partner at half of it
+            blown = ~np.isfinite(rho[sub])
+            if blown.any():
+                bsub, half = sub[blown], n_new[blown] // 2
+                rho[bsub], n1[bsub], d_prev[bsub] = _rho_of(eng.monodromies(bsub, half)[0]), half, np.nan
             phi_a, ld_a = eng.monodromies(sub, n_new)
             rho_a = _rho_of(phi_a)
             ratio = n_new / n1[sub]
@@ -773,13 +727,14 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             # no progress at the round-off floor: keep the finer count and stop refining this entry
             # (above the floor a slow round is pre-asymptotic, e.g. two multipliers swapping as the
             # largest, and refinement goes on)
-            stalled = (est_a > _tol_scale(tol, rho_a)) & ~(est_a < 0.5 * est[sub]) & (est_a <= 10 * floor)
+            stalled = (est_a > _tol_scale(tol, rho_a)) & ~(est_a < 0.5 * est[sub]) & (est_a <= 10 * floor) \
+                & np.isfinite(rho_a)
             rho0[sub] = rho[sub]
             phi[sub], ld[sub], rho[sub], n1[sub] = phi_a, ld_a, rho_a, n_new
             d_prev[sub], r_prev[sub], q[sub], est[sub] = d, ratio, qa, est_a
             done[sub[stalled]] = True
         # entries whose bound (not yet their exact spectral radius) exceeds the accepted count
-        cand = np.where(~exact & (stiff > n1))[0]
+        cand = np.where(~exact & (stiff > n1))[0] if theta is not None else np.zeros(0, dtype=int)
         if cand.size:
             need, _ = eng.stiff_steps(theta, cand, exact_above=n1[cand])
             more = need > n1[cand]

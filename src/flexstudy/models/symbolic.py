@@ -62,11 +62,10 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..cache import CACHE_ENV, cache_dir  # noqa: F401  (re-exported)
+
 __all__ = ["BodyStructure", "LinkStructure", "CompiledChain", "compile_chain", "parameter_names",
            "structure_key", "cache_dir"]
-
-#: environment variable naming the on-disk cache folder ("off" disables it)
-CACHE_ENV = "FLEXSTUDY_CACHE_DIR"
 
 
 @dataclass(frozen=True)
@@ -148,19 +147,6 @@ def structure_key(structure) -> str:
     h.update(Path(__file__).read_bytes())
     h.update(sympy.__version__.encode())
     return h.hexdigest()[:24]
-
-
-def cache_dir():
-    """The on-disk cache folder, or None when disabled.
-
-    ``$FLEXSTUDY_CACHE_DIR`` if set (``off`` disables the disk cache), else
-    ``$XDG_CACHE_HOME/flexstudy`` or ``~/.cache/flexstudy``.
-    """
-    env = os.environ.get(CACHE_ENV)
-    if env is not None:
-        return None if env.strip().lower() in ("", "off", "none", "0") else Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "flexstudy"
 
 
 # ----------------------------------------------------------------------------

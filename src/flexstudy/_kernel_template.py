@@ -1,0 +1,240 @@
+"""Template of the compiled kernels (see :mod:`flexstudy.kernels`); ``M`` is set per matrix size.
+
+Not imported as it stands: :func:`flexstudy.kernels.kernels` writes a copy with
+``M = <m>`` and imports that, so that every loop has a constant trip count.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+M = 0  # matrix size: replaced in each generated copy
+
+_THETA = 0.75
+_C = np.array([1.0 / math.factorial(k) for k in range(17)])
+_S3 = math.sqrt(3.0)
+_S15 = math.sqrt(15.0)
+
+
+@njit(cache=True, nogil=True)
+def _mm(a, b, out):
+    """out = a @ b (square, no aliasing)."""
+    for i in range(M):
+        for j in range(M):
+            acc = a[i, 0] * b[0, j]
+            for k in range(1, M):
+                acc += a[i, k] * b[k, j]
+            out[i, j] = acc
+
+
+@njit(cache=True, nogil=True)
+def _comm_add(a, b, c, out, t1, t2):
+    """out += c * (a @ b - b @ a)."""
+    _mm(a, b, t1)
+    _mm(b, a, t2)
+    for i in range(M):
+        for j in range(M):
+            out[i, j] += c * (t1[i, j] - t2[i, j])
+
+
+@njit(cache=True, nogil=True)
+def _expm(a, out, w, logdet):
+    """out = exp(a); w scratch of shape (6, M, M) (same dtype as a).
+
+    Returns :math:`\\log|\\det e^a|` when ``logdet`` (else 0): :math:`2^s\\log|\\det T|` of the
+    Taylor factor :math:`T \\approx e^{a/2^s}` (LU; T is well conditioned, its singular values lie
+    within :math:`e^{\\pm 0.75}`), the exact determinant of :math:`T^{2^s}` at any stiffness, where an
+    LU of the squared result would lose its small singular values.
+    """
+    nu2 = 0.0
+    for i in range(M):
+        for j in range(M):
+            v = a[i, j]
+            nu2 += v.real * v.real + v.imag * v.imag
+    nu = math.sqrt(nu2)
+    if not math.isfinite(nu):
+        for i in range(M):
+            for j in range(M):
+                out[i, j] = np.nan
+        return np.nan
+    s = 0
+    if nu > _THETA:
+        s = int(math.ceil(math.log2(nu / _THETA)))
+    f = math.ldexp(1.0, -s)
+    a1, a2, a3, a4, p, q = w[0], w[1], w[2], w[3], w[4], w[5]
+    for i in range(M):
+        for j in range(M):
+            a1[i, j] = a[i, j] * f
+    _mm(a1, a1, a2)
+    _mm(a2, a1, a3)
+    _mm(a2, a2, a4)
+    c = _C
+    # p = c16 A^4 + B_3,  B_j = c_{4j} I + c_{4j+1} A + c_{4j+2} A^2 + c_{4j+3} A^3
+    for i in range(M):
+        for j in range(M):
+            p[i, j] = c[16] * a4[i, j] + (c[13] * a1[i, j] + c[14] * a2[i, j] + c[15] * a3[i, j])
+        p[i, i] += c[12]
+    for jb in (2, 1, 0):
+        _mm(p, a4, q)
+        for i in range(M):
+            for j in range(M):
+                q[i, j] += c[4 * jb + 1] * a1[i, j] + c[4 * jb + 2] * a2[i, j] + c[4 * jb + 3] * a3[i, j]
+            q[i, i] += c[4 * jb]
+        p, q = q, p
+    ld = 0.0
+    if logdet:
+        ld = _logabsdet(p, q) * math.ldexp(1.0, s)
+    for _ in range(s):
+        _mm(p, p, q)
+        p, q = q, p
+    for i in range(M):
+        for j in range(M):
+            out[i, j] = p[i, j]
+    return ld
+
+
+@njit(cache=True, nogil=True)
+def _logabsdet(a, lu):
+    """log|det a| by LU with partial pivoting (a is not modified); -inf if singular."""
+    for i in range(M):
+        for j in range(M):
+            lu[i, j] = a[i, j]
+    acc = 0.0
+    for k in range(M):
+        piv = k
+        big = abs(lu[k, k])
+        for i in range(k + 1, M):
+            v = abs(lu[i, k])
+            if v > big:
+                big, piv = v, i
+        if big == 0.0 or not math.isfinite(big):
+            return -np.inf if big == 0.0 else np.nan
+        if piv != k:
+            for j in range(M):
+                t = lu[k, j]
+                lu[k, j] = lu[piv, j]
+                lu[piv, j] = t
+        acc += math.log(big)
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, M):
+            f = lu[i, k] * inv
+            if f != 0.0:
+                for j in range(k + 1, M):
+                    lu[i, j] -= f * lu[k, j]
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def _exponent(A, h, method, om, t1, t2, t3):
+    """Magnus step exponent from the node values A (nn, M, M) into om."""
+    if method == 4:
+        a1, a2 = A[0], A[1]
+        for i in range(M):
+            for j in range(M):
+                om[i, j] = 0.5 * h * (a1[i, j] + a2[i, j])
+        _comm_add(a2, a1, _S3 * h * h / 12.0, om, t1, t2)
+    else:
+        a1, a2, a3 = A[0], A[1], A[2]
+        # al1 = h a2, al2 = sqrt(15) h / 3 (a3 - a1), al3 = 10 h / 3 (a3 - 2 a2 + a1)
+        al1, al2, al3 = t3[0], t3[1], t3[2]
+        c1, x, y = t3[3], t3[4], t3[5]
+        for i in range(M):
+            for j in range(M):
+                al1[i, j] = h * a2[i, j]
+                al2[i, j] = (_S15 * h / 3.0) * (a3[i, j] - a1[i, j])
+                al3[i, j] = (10.0 * h / 3.0) * (a3[i, j] - 2.0 * a2[i, j] + a1[i, j])
+                c1[i, j] = 0.0
+        _comm_add(al1, al2, 1.0, c1, t1, t2)  # c1 = [al1, al2]
+        # c2 = -1/60 [al1, 2 al3 + c1]
+        for i in range(M):
+            for j in range(M):
+                x[i, j] = 2.0 * al3[i, j] + c1[i, j]
+                y[i, j] = 0.0
+        _comm_add(al1, x, -1.0 / 60.0, y, t1, t2)  # y = c2
+        # om = al1 + al3 / 12 + 1/240 [-20 al1 - al3 + c1, al2 + c2]
+        for i in range(M):
+            for j in range(M):
+                om[i, j] = al1[i, j] + al3[i, j] / 12.0
+                x[i, j] = -20.0 * al1[i, j] - al3[i, j] + c1[i, j]
+                y[i, j] = al2[i, j] + y[i, j]
+        _comm_add(x, y, 1.0 / 240.0, om, t1, t2)
+
+
+@njit(cache=True, nogil=True)
+def _advance(A, h, method, phi, group_out, k, group, work, logdet):
+    """One step: E = exp(Omega(A)), phi <- E phi (reset every ``group`` steps when group > 0); returns log|det E|."""
+    om, E, t1, t2 = work[0], work[1], work[2], work[3]
+    _exponent(A, h, method, om, t1, t2, work[4:10])
+    ld = _expm(om, E, work[10:16], logdet)
+    if group > 0 and k % group == 0:
+        for i in range(M):
+            for j in range(M):
+                phi[i, j] = E[i, j]
+    else:
+        _mm(E, phi, t1)
+        for i in range(M):
+            for j in range(M):
+                phi[i, j] = t1[i, j]
+    if group > 0 and (k + 1) % group == 0:
+        for i in range(M):
+            for j in range(M):
+                group_out[(k + 1) // group - 1, i, j] = phi[i, j]
+    return ld
+
+
+@njit(cache=True, nogil=True)
+def propagate_affine(coef, G, h, method, k0, group, phi, ld, out, logdet):
+    """Advance entries of an affine system over a block of steps.
+
+    Parameters
+    ----------
+    coef : (b, K) coefficients of the entries.
+    G : (L, nn, K, M, M) pieces at the Gauss nodes of the block's L steps (scaled).
+    h : step, s.  method : 4 or 6.  k0 : index of the block's first step.
+    group : 0 to accumulate the whole product in ``phi`` (b, M, M); else the
+        products of runs of ``group`` steps go to ``out`` (b, steps // group, M, M),
+        run j = (k0 + local step) // group.
+    ld : (b,) running sum of log|det| of the step propagators (when ``logdet``).
+    """
+    b, K = coef.shape
+    L, nn = G.shape[0], G.shape[1]
+    work = np.empty((16, M, M))
+    A = np.empty((nn, M, M))
+    for e in range(b):
+        pe = phi[e]
+        oe = out[e]
+        acc = 0.0
+        for k in range(L):
+            for q in range(nn):
+                for i in range(M):
+                    for j in range(M):
+                        v = 0.0
+                        for c in range(K):
+                            v += coef[e, c] * G[k, q, c, i, j]
+                        A[q, i, j] = v
+            acc += _advance(A, h, method, pe, oe, k0 + k, group, work, logdet)
+        ld[e] += acc
+
+
+@njit(cache=True, nogil=True)
+def propagate_values(V, h, method, k0, group, phi, ld, out, logdet):
+    """As :func:`propagate_affine` with the node values given: V (b, L, nn, M, M)."""
+    b, L, nn = V.shape[0], V.shape[1], V.shape[2]
+    work = np.empty((16, M, M))
+    for e in range(b):
+        pe = phi[e]
+        oe = out[e]
+        acc = 0.0
+        for k in range(L):
+            acc += _advance(V[e, k], h, method, pe, oe, k0 + k, group, work, logdet)
+        ld[e] += acc
+
+
+@njit(cache=True, nogil=True)
+def expm_many(a, out):
+    """out[k] = exp(a[k]) for a stack (n, M, M), real or complex."""
+    n = a.shape[0]
+    w = np.empty((6, M, M), dtype=a.dtype)
+    for k in range(n):
+        _expm(a[k], out[k], w, False)
