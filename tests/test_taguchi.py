@@ -254,3 +254,16 @@ def test_bad_levels_ragged():
 def test_bad_rho_d(rho_d):
     with pytest.raises(ConfigError, match="rho_d"):
         run_taguchi(_synthetic(), TABLE_II, rho_d=rho_d, iterations=1)
+
+
+def test_l9_array_is_pydoe3s():
+    # the array is read from pyDOE3's data file without importing the package; it must be the
+    # array pyDOE3's own API returns (zero-based levels), and orthogonal: every pair of columns
+    # holds each of the 9 level pairs once
+    from pyDOE3 import get_orthogonal_array
+
+    np.testing.assert_array_equal(l9_array(4), np.asarray(get_orthogonal_array("L9(3^4)"), dtype=int))
+    a = l9_array(4)
+    for i in range(4):
+        for j in range(i + 1, 4):
+            assert len({(x, y) for x, y in zip(a[:, i], a[:, j])}) == 9

@@ -11,7 +11,7 @@ Single-link paper Section III.B (steps 1-6) and T-R paper Section 3.3:
    halves the spacing whichever level wins);
 6. repeat for a fixed number of iterations.
 
-The array comes from pyDOE3 (``L9(3^4)``).  The design is generic in the
+The array comes from pyDOE3 (``L9(3^4)``, its data file).  The design is generic in the
 number of factors (2 for the single-link arm, 4 for the T-R arm).
 """
 
@@ -41,9 +41,24 @@ def l9_array(n_factors: int) -> np.ndarray:
     """
     if not 1 <= n_factors <= 4:
         raise ConfigError(f"an L9 array holds 1 to 4 factors; got {n_factors}")
-    from pyDOE3 import get_orthogonal_array  # imported here: pyDOE3 pulls in scipy.stats (slow)
+    return _pydoe3_l9()[:, :n_factors]
 
-    return np.asarray(get_orthogonal_array("L9(3^4)"), dtype=int)[:, :n_factors]
+
+def _pydoe3_l9() -> np.ndarray:
+    """pyDOE3's L9(3^4) array, read from its data file ``orthogonal_arrays/L_9_3_4.oa`` (levels 1..3 there).
+
+    ``import pyDOE3`` imports every design of the package and scipy.stats with them (~0.7 s per
+    process, most of a design job's start-up); the file is the one ``pyDOE3.get_orthogonal_array``
+    returns (tests/test_taguchi.py compares the two).
+    """
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.find_spec("pyDOE3")  # locates the package without running its __init__
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError("pyDOE3 is not installed (see environment.txt)")
+    path = Path(list(spec.submodule_search_locations)[0]) / "orthogonal_arrays" / "L_9_3_4.oa"
+    return np.loadtxt(path, dtype=int, ndmin=2) - 1
 
 
 def snr(rho_max, rho_d: float) -> np.ndarray:
