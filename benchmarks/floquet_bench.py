@@ -224,9 +224,9 @@ def expm_section(size, reps, tr_case):
     tt = (h * (np.arange(steps)[:, None] + meth.nodes[None, :])).ravel()
     A = sub.P(tt)  # (steps * nodes, B, m, m)
     A = A.reshape(steps, meth.nodes.size, *A.shape[1:]).swapaxes(1, 2)
-    om = np.ascontiguousarray(meth.exponent(A, h).reshape(-1, A.shape[-2], A.shape[-1]))
+    om = np.ascontiguousarray((0.5 * h * (A[..., 0, :, :] + A[..., -1, :, :])).reshape(-1, A.shape[-2], A.shape[-1]))
     norms = np.abs(om).sum(axis=-2).max(axis=-1)
-    bench_expm(om, f"{om.shape[0]} T-R step exponents {om.shape[-1]}x{om.shape[-1]} "
+    bench_expm(om, f"{om.shape[0]} T-R step matrices h P {om.shape[-1]}x{om.shape[-1]} "
                    f"(1-norm {norms.min():.3g}-{norms.max():.3g})", reps)
 
 

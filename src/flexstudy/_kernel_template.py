@@ -17,7 +17,7 @@ _S3 = math.sqrt(3.0)
 _S15 = math.sqrt(15.0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _mm(a, b, out):
     """out = a @ b (square, no aliasing)."""
     for i in range(M):
@@ -28,7 +28,7 @@ def _mm(a, b, out):
             out[i, j] = acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _comm_add(a, b, c, out, t1, t2):
     """out += c * (a @ b - b @ a)."""
     _mm(a, b, t1)

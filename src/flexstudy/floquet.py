@@ -398,16 +398,17 @@ class _Engine:
         return np.asarray(sub.P(t), dtype=float)
 
     def _pieces(self, t, tag=None):
-        """Scaled affine pieces at times ``t``, laid out for the assembly: (K, nt * m * m).
+        """Scaled affine pieces at times ``t``, laid out for the kernels: (nt, K, m, m).
 
-        With a ``tag`` they are cached across calls (the scaling depends on the system only).
+        With a ``tag`` they are cached across calls (the scaling depends on the system only);
+        they are checked for non-finite values when computed.
         """
         def compute():
-            return _scaled(np.asarray(self.aff.pieces(t), dtype=float), self.scale)
+            g = _scaled(np.asarray(self.aff.pieces(t), dtype=float), self.scale)
+            self._check(g, "state matrix P(t)")
+            return g
 
-        g = _cached(self.aff, ("scaled",) + tag, compute) if tag is not None else compute()
-        self._check(g, "state matrix P(t)")
-        return g
+        return _cached(self.aff, ("scaled",) + tag, compute) if tag is not None else compute()
 
     def nodes_P(self, idx, t, pieces=None):
         """Scaled :math:`P` of entries ``idx`` at times ``t``: (b, nt, m, m)."""
@@ -520,7 +521,7 @@ class _Engine:
                 self._propagate(idx, t0, steps, k0, min(steps, k0 + per), h, group, phi, ld, out, False)
         return out
 
-    def monodromies(self, idx, n_per):
+    def monodromies(self, idx, n_per, logdet: bool = True):
         """Scaled :math:`\\Phi(T)` and :math:`\\log|\\det\\Phi|` of entries ``idx``, entry ``i`` with ``n_per[i]`` steps.
 
         Entries of equal step count share the pieces of each block of steps; the
@@ -543,7 +544,7 @@ class _Engine:
             per = self._block(n)
             with np.errstate(over="ignore", invalid="ignore"):  # a coarse count may blow up: est = inf
                 for k0 in range(0, n, per):
-                    self._propagate(ent, 0.0, n, k0, min(n, k0 + per), h, 0, p, l, dummy[pos], True)
+                    self._propagate(ent, 0.0, n, k0, min(n, k0 + per), h, 0, p, l, dummy[pos], logdet)
             phi[pos], ld[pos] = p, l
         return phi, ld
 
@@ -592,12 +593,20 @@ def _observed_order(d1, r1, d2, r2, p):
         return q
     ratio = np.where(ok, np.abs(d1) / np.where(ok, np.abs(d2), 1.0), np.inf)
     same = np.sign(d1) == np.sign(d2)
-    lo, hi = np.full(d1.shape, 0.25), np.full(d1.shape, float(p) + 2)
-    for _ in range(24):  # bisection; the model ratio grows with q
-        mid = 0.5 * (lo + hi)
-        f = (r1**mid - 1.0) / (1.0 - r2 ** (-mid))
-        lo, hi = np.where(f < ratio, mid, lo), np.where(f < ratio, hi, mid)
-    q = np.where(ok, np.clip(0.5 * (lo + hi), 1.0, p), q)
+    r1, r2 = np.broadcast_to(r1, d1.shape).astype(float), np.broadcast_to(r2, d1.shape).astype(float)
+    eq = r1 == r2  # equal ratios: the model ratio is r^q, q in closed form
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qc = np.log(np.where(ok, ratio, 1.0)) / np.log(np.where(eq, r1, 2.0))
+    est = np.where(np.isfinite(qc), qc, float(p))
+    rest = ok & ~eq
+    if rest.any():
+        lo, hi = np.full(d1.shape, 0.25), np.full(d1.shape, float(p) + 2)
+        for _ in range(24):  # bisection; the model ratio grows with q
+            mid = 0.5 * (lo + hi)
+            f = (r1**mid - 1.0) / (1.0 - r2 ** (-mid))
+            lo, hi = np.where(f < ratio, mid, lo), np.where(f < ratio, hi, mid)
+        est = np.where(rest, 0.5 * (lo + hi), est)
+    q = np.where(ok, np.clip(est, 1.0, p), q)
     return np.where(ok & ~same, 1.0, q)  # sign change: not (yet) asymptotic
 
 
@@ -664,9 +673,11 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
     B, m, p = eng.batch, eng.m, meth.order
     all_idx = np.arange(B)
 
-    def run(n_per):
-        """Monodromy (scaled), log det and rho for every entry at its step count n_per (B,)."""
-        phi, ld = eng.monodromies(all_idx, n_per)
+    def run(n_per, logdet=True):
+        """Monodromy (scaled), log det and rho for every entry at its step count n_per (B,).
+
+        A coarse partner, never accepted, skips the step determinants (``logdet=False``)."""
+        phi, ld = eng.monodromies(all_idx, n_per, logdet)
         return phi, ld, _rho_of(phi)
 
     if steps is not None:
@@ -690,7 +701,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         # coarse partner of the estimate is then an eighth of it (h rho <= 8 theta), else a half
         r0 = np.where(exact & (n1 >= 8 * _round_steps(2 * int(min_steps))), _STIFF_PARTNER, 2).astype(np.int64)
         n0 = n1 // r0
-        _, _, rho0 = run(n0)
+        _, _, rho0 = run(n0, logdet=False)
         phi, ld, rho = run(n1)
         est = np.abs(rho - rho0) / ((n1 / n0) ** p - 1.0)
         d_prev = np.where(np.isfinite(rho0 - rho), rho0 - rho, np.nan)  # last difference, for the observed order
@@ -712,7 +723,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             blown = ~np.isfinite(rho[sub])
             if blown.any():
                 bsub, half = sub[blown], n_new[blown] // 2
-                rho[bsub], n1[bsub], d_prev[bsub] = _rho_of(eng.monodromies(bsub, half)[0]), half, np.nan
+                rho[bsub], n1[bsub], d_prev[bsub] = _rho_of(eng.monodromies(bsub, half, False)[0]), half, np.nan
             phi_a, ld_a = eng.monodromies(sub, n_new)
             rho_a = _rho_of(phi_a)
             ratio = n_new / n1[sub]
