@@ -82,11 +82,13 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     counts = _job_counts(out)
     cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]
     n_cases = sum(len(st["cases"]) for st in cfg.values())
-    for rule in ("taguchi", "floquet", "periodic", "inverse", "nonlinear"):
+    for rule in ("taguchi", "response", "nonlinear"):
         assert counts.get(rule) == n_cases, (rule, counts)
     assert counts.get("modal_constants") == len(cfg)
     assert counts.get("transient") == sum(len(st["cases"]) for st in cfg.values() if "transient" in st)
-    assert counts.get("table") == sum(len(st.get("tables", {})) for st in cfg.values())
+    # one job per study builds its configured tables
+    assert {r for r in counts if r.startswith("tables_")} == {f"tables_{s}" for s, st in cfg.items() if st.get("tables")}
+    assert all(counts[r] == 1 for r in counts if r.startswith("tables_"))
     # one job per study draws its configured figures, one its maps and sweep figures
     assert {r for r in counts if r.startswith("figures_")} == {f"figures_{s}" for s, st in cfg.items() if st.get("figures")}
     assert all(counts[r] == 1 for r in counts if r.startswith(("figures_", "map_figures_")))
@@ -259,7 +261,7 @@ def test_slurm_profile_parses_and_dry_run_lists_jobs(tmp_path):
     assert "taguchi" in profile["set-resources"]
     out = _run(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n")
     counts = _job_counts(out)
-    for rule in ("taguchi", "floquet", "periodic", "inverse", "table", "figures_single_link"):
+    for rule in ("taguchi", "response", "tables_single_link", "figures_single_link"):
         assert counts.get(rule, 0) >= 1, (rule, counts)
     assert "slurm" in out.lower()
 

@@ -17,10 +17,7 @@ set-resources:
   taguchi:
     runtime: 30
     mem_mb: 4000
-  floquet:
+  response:
     runtime: 10
-  periodic:
+  stability_map:
     runtime: 10
-  table:
-    runtime: 5
-    mem_mb: 1000

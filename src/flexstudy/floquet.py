@@ -24,14 +24,17 @@ Accuracy on request
     multiplier), so the estimate stays conservative.  Every result carries
     ``error_estimate`` (the estimate for the accepted count) and ``steps_used``.
 Stability of the product
-    Each step propagator is :math:`e^{\\Omega_k}`.  The commutator terms grow
-    with :math:`\\|hP\\|^2` (``magnus4``) and :math:`\\|hP\\|^3` (``magnus6``), and
-    with too coarse steps on the stiffest T-R trials ``magnus6`` returns spurious
-    multipliers of 1e68; the accepted count therefore always satisfies
-    :math:`h\\max_t\\rho(P(t)) \\le \\theta` (:func:`required_steps`); the coarse
-    partner of the estimate may have up to :math:`2\\theta` (:math:`8\\theta` where the
-    stiffness rule sets the count: that count is then far finer than the accuracy needs, and a
-    partner that blows up only makes the estimate infinite, i.e. asks for more steps).
+    Each step propagator is :math:`e^{\\Omega_k}`.  At too coarse steps on the stiff
+    closed loops (h rho(P) of tens to hundreds) both methods return spurious
+    multipliers (``magnus4`` 1e69 at 16 steps on the T-R trials with kd2 = 35, ``magnus6``
+    1e13 still at 1024), which make the estimate large or infinite, i.e. ask for more
+    steps; a count whose result is not finite gets a fresh partner at half of it.
+    ``magnus4`` converges monotonically once its commutator term is small (from 128
+    steps on those trials, against ~47 000 that :math:`h\\max_t\\rho(P) \\le \\theta` would ask),
+    so its counts come from the error estimate alone.  ``magnus6``'s nested commutators
+    grow like :math:`\\|hP\\|^3` and keep spurious values far longer; its accepted count
+    also satisfies :math:`h\\max_t\\rho(P(t)) \\le \\theta` (``MagnusMethod.stiffness_rule``,
+    :func:`required_steps`).
 Arithmetic
     * The system is scaled by a fixed diagonal similarity :math:`D` of powers of
       two (LAPACK ``gebal`` balancing of a representative :math:`|P|`): exact in
@@ -40,17 +43,20 @@ Arithmetic
     * Systems affine in their parameters, :math:`P_b(t) = \\sum_k c_{bk} G_k(t)`
       (a closed loop is affine in the PD gains, see
       :meth:`flexstudy.linsys.ClosedLoopSystem.affine`), are evaluated from the
-      cached pieces :math:`G_k` at the Magnus nodes: :math:`P` of a chunk of the
-      batch is one matrix product of the coefficients with the pieces.
-    * Step exponentials by :func:`flexstudy.expm.expm_stack` (Taylor, truncation
-      below round-off); the batch is processed in cache-sized chunks and the
-      period in blocks of steps whose products are formed by a balanced binary
-      tree (:func:`tree_product`).
+      cached pieces :math:`G_k` at the Magnus nodes, inside the kernel.
+    * The compiled kernels (:mod:`flexstudy.kernels`, Numba, specialised per matrix
+      size) form, per batch entry and step, :math:`P` at the nodes, the exponent, its
+      exponential (Taylor, truncation below round-off; the one of
+      :func:`flexstudy.expm.expm_stack`), the step determinant and the product with the
+      propagator so far; the period is processed in blocks of steps whose pieces stay
+      in cache while the kernel runs through the entries of equal step count.
 
 Diagnostics returned with every result: the Liouville residual
-:math:`|\\prod \\det / \\exp(\\int_0^T \\mathrm{tr} P\\,dt) - 1|`, the determinant taken
-by LU of each block product (of each step propagator where a block's
-determinant could underflow, e.g. :math:`e^{-3000}` on the stiff closed loops),
+:math:`|\\prod \\det / \\exp(\\int_0^T \\mathrm{tr} P\\,dt) - 1|`, each step determinant
+taken by LU of the Taylor factor :math:`T \\approx e^{\\Omega/2^s}` of its exponential
+(:math:`\\log|\\det e^{\\Omega}| = 2^s \\log|\\det T|`, exact for :math:`T^{2^s}`; T is well
+conditioned however stiff the step, where an LU of the squared propagator would lose its
+small singular values, e.g. :math:`e^{-3000}` over the period on the stiff closed loops),
 the trace integral by composite Gauss-Legendre quadrature (8 nodes per panel).
 
 The system protocol

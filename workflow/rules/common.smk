@@ -39,16 +39,9 @@ validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.yaml"))
 STUDIES = config["studies"]
 
 
-def _alternatives(kind):
-    """A regex matching exactly the configured table or figure names (so built-in outputs never match)."""
-    names = sorted(n for st in STUDIES.values() for n in st.get(kind, {}))
-    return "(?:" + "|".join(names) + ")" if names else "(?!)"
-
-
 wildcard_constraints:
     study="[a-z0-9_]+",
     case="[a-z0-9_]+",
-    table=_alternatives("tables"),
 
 
 # -- lookups ---------------------------------------------------------------------------------------
@@ -168,25 +161,44 @@ def all_targets():
 # -- inputs and params of the table and figure rules -------------------------
 
 
-def table_inputs(w):
-    sid, spec = study_of("tables", w.table)
-    cases = spec.get("cases", list(STUDIES[sid]["cases"]))
-    files = {
-        "modal": lambda: f"results/{sid}/modal_constants.parquet",
-        "trials": lambda: f"results/{sid}/taguchi/{spec['case']}.parquet",
-        "levels": lambda: f"results/{sid}/taguchi_levels/{spec['case']}.parquet",
-        "gains": lambda: [f"results/{sid}/gains/{c}.parquet" for c in cases],
-        "floquet": lambda: [f"results/{sid}/floquet/{c}.parquet" for c in cases],
-    }
-    return {key: files[key]() for key in TABLE_KINDS[spec["kind"]].inputs}
+TABLE_STUDIES = [sid for sid, st in STUDIES.items() if st.get("tables")]
 
 
-def table_params(w):
-    sid, spec = study_of("tables", w.table)
+def table_files(sid):
+    """``{table: {input key: file or [files]}}`` of the configured tables of a study (their kinds' inputs)."""
+    out = {}
+    for name, spec in STUDIES[sid]["tables"].items():
+        cases = spec.get("cases", list(STUDIES[sid]["cases"]))
+        files = {
+            "modal": lambda: f"results/{sid}/modal_constants.parquet",
+            "trials": lambda: f"results/{sid}/taguchi/{spec['case']}.parquet",
+            "levels": lambda: f"results/{sid}/taguchi_levels/{spec['case']}.parquet",
+            "gains": lambda: [f"results/{sid}/gains/{c}.parquet" for c in cases],
+            "floquet": lambda: [f"results/{sid}/floquet/{c}.parquet" for c in cases],
+        }
+        out[name] = {key: files[key]() for key in TABLE_KINDS[spec["kind"]].inputs}
+    return out
+
+
+def table_inputs(sid):
+    """Every stage file any configured table of the study reads, once."""
+    flat = []
+    for keys in table_files(sid).values():
+        for f in keys.values():
+            flat += f if isinstance(f, list) else [f]
+    return list(dict.fromkeys(flat))
+
+
+def table_params(sid):
+    """``{table: {study, spec, cases, rho_d, reference, files}}`` for the tables job of a study."""
     st = STUDIES[sid]
-    cases = spec.get("cases", list(st["cases"]))
-    rho_d = case_settings(sid, spec["case"])["rho_d"] if "case" in spec else None
-    return {"study": sid, "spec": spec, "cases": cases, "rho_d": rho_d, "reference": st.get("reference")}
+    files = table_files(sid)
+    out = {}
+    for name, spec in st["tables"].items():
+        rho_d = case_settings(sid, spec["case"])["rho_d"] if "case" in spec else None
+        out[name] = {"study": sid, "spec": spec, "cases": spec.get("cases", list(st["cases"])), "rho_d": rho_d,
+                     "reference": st.get("reference"), "files": files[name]}
+    return out
 
 
 FIGURE_STUDIES = [sid for sid, st in STUDIES.items() if st.get("figures")]

@@ -1,5 +1,5 @@
 # Compute stages: modal constants -> Taguchi design -> Floquet multipliers -> periodic response
-# -> tip motion and actuator forces (and the transient response where configured).
+# -> tip motion and actuator forces (rule response), and the transient response where configured.
 
 
 rule modal_constants:
@@ -35,53 +35,26 @@ rule taguchi:
         "../scripts/taguchi.py"
 
 
-rule floquet:
+# One job per designed case for its closed loop: the Floquet multipliers (uncontrolled, designed and
+# the paper's gains), the periodic response and, from it, the tip motion and actuator forces.  Three
+# stages, three Parquet files; one process, so the engine and the tables are loaded once per case.
+rule response:
     input:
         arm=lambda w: arm_file(w.study),
         gains="results/{study}/gains/{case}.parquet",
     output:
-        "results/{study}/floquet/{case}.parquet",
+        floquet="results/{study}/floquet/{case}.parquet",
+        periodic="results/{study}/periodic/{case}.parquet",
+        inverse="results/{study}/inverse/{case}.parquet",
     params:
         case=lambda w: case_settings(w.study, w.case),
         paper_gains=lambda w: paper_gains(w.study, w.case),
     log:
-        "logs/{study}/floquet/{case}.log",
+        "logs/{study}/response/{case}.log",
     conda:
         "../envs/flexstudy.yaml"
     script:
-        "../scripts/floquet.py"
-
-
-rule periodic:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-    output:
-        "results/{study}/periodic/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-    log:
-        "logs/{study}/periodic/{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/periodic.py"
-
-
-rule inverse:
-    input:
-        arm=lambda w: arm_file(w.study),
-        periodic="results/{study}/periodic/{case}.parquet",
-    output:
-        "results/{study}/inverse/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-    log:
-        "logs/{study}/inverse/{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/inverse.py"
+        "../scripts/response.py"
 
 
 rule transient:

@@ -9,37 +9,45 @@
 # builds results/{study}/hifi/{case}.parquet and results/tables/fidelity_hifi.* against it.
 
 
-rule fidelity:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-    output:
-        "results/{study}/fidelity/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-    log:
-        "logs/{study}/fidelity/{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/fidelity.py"
+# One job per study for each analysis (its cases in one process: the models and the engine are loaded
+# once); one Parquet file per case.
+for _sid in FIDELITY_STUDIES:
 
+    rule:
+        name:
+            f"fidelity_{_sid}"
+        input:
+            arm=arm_file(_sid),
+            gains=case_files("gains", cases_of([_sid])),
+        output:
+            case_files("fidelity", cases_of([_sid])),
+        params:
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+        log:
+            f"logs/{_sid}/fidelity.log",
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/fidelity.py"
 
-rule mode_convergence:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-    output:
-        "results/{study}/mode_convergence/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-        modes=lambda w: (STUDIES[w.study].get("fidelity") or {}).get("modes", [1, 2, 3, 4]),
-    log:
-        "logs/{study}/mode_convergence/{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/mode_convergence.py"
+    rule:
+        name:
+            f"mode_convergence_{_sid}"
+        input:
+            arm=arm_file(_sid),
+            gains=case_files("gains", cases_of([_sid])),
+        output:
+            case_files("mode_convergence", cases_of([_sid])),
+        params:
+            study=_sid,
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+            modes=(STUDIES[_sid].get("fidelity") or {}).get("modes", [1, 2, 3, 4]),
+        log:
+            f"logs/{_sid}/mode_convergence.log",
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/mode_convergence.py"
 
 
 rule mode_convergence_table:

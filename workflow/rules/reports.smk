@@ -1,26 +1,35 @@
 # Paper tables and figures, built from the stage tables only (no ODE is integrated here).
 
 
-rule table:
-    input:
-        unpack(table_inputs),
-    output:
-        parquet="results/tables/{table}.parquet",
-        markdown="results/tables/{table}.md",
-        html=report(
-            "results/tables/{table}.html",
-            caption="../report/table.rst",
-            category="Tables",
-            subcategory=lambda w: study_of("tables", w.table)[0],
-        ),
-    params:
-        table=table_params,
-    log:
-        "logs/tables/{table}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/table.py"
+# One table job per study builds every configured table of the study (one process: the stage tables
+# are read once); each table is one registered kind (flexstudy.tables.TABLE_KINDS).
+for _sid in TABLE_STUDIES:
+
+    rule:
+        name:
+            f"tables_{_sid}"
+        input:
+            table_inputs(_sid),
+        output:
+            [f"results/tables/{name}.{ext}" for name in STUDIES[_sid]["tables"] for ext in ("parquet", "md")]
+            + [
+                report(
+                    f"results/tables/{name}.html",
+                    caption="../report/table.rst",
+                    category="Tables",
+                    subcategory=_sid,
+                    labels={"table": name, "caption": spec.get("caption", name)},
+                )
+                for name, spec in STUDIES[_sid]["tables"].items()
+            ],
+        params:
+            tables=table_params(_sid),
+        log:
+            f"logs/tables/{_sid}.log",
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/tables.py"
 
 
 # One figure job per study draws every configured figure of the study (one process: matplotlib and the

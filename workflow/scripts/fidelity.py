@@ -1,4 +1,5 @@
-"""Periodic responses of the model levels paper / gs / best of one single-link case (rule fidelity)."""
+"""Periodic responses of the model levels paper / gs / best of every single-link case of a study
+(rule fidelity_<study>; one file per case)."""
 
 from flexstudy.arms import read_yaml
 from flexstudy.fidelity import UNITS, fidelity_frame
@@ -7,11 +8,11 @@ from flexstudy.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
-c = sm.params.case
 data = read_yaml(sm.input.arm)
-gains = gains_from_table(read_parquet(sm.input.gains), ["kp1", "kd1"])
-table, meta = fidelity_frame(data, c["omega"], gains, source=str(sm.input.arm))
-for level, m in meta.items():
-    log.info("%s: %s", level, m)
-write_parquet(table, sm.output[0], metadata={"arm": data["name"], "case": c["case"], "omega": c["omega"],
-                                              "gains": gains, "levels": meta, "units": UNITS})
+for c, gains_file, out in zip(sm.params.cases, sm.input.gains, sm.output):
+    gains = gains_from_table(read_parquet(gains_file), ["kp1", "kd1"])
+    table, meta = fidelity_frame(data, c["omega"], gains, source=str(sm.input.arm))
+    for level, m in meta.items():
+        log.info("%s %s: %s", c["case"], level, m)
+    write_parquet(table, out, metadata={"arm": data["name"], "case": c["case"], "omega": c["omega"],
+                                        "gains": gains, "levels": meta, "units": UNITS})
