@@ -82,8 +82,12 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     counts = _job_counts(out)
     cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]
     n_cases = sum(len(st["cases"]) for st in cfg.values())
-    for rule in ("taguchi", "response", "nonlinear"):
+    for rule in ("taguchi", "response"):
         assert counts.get(rule) == n_cases, (rule, counts)
+    # the nonlinear check, the maps, the fidelity analyses: one job per study
+    for prefix, key in (("nonlinear_", None), ("stability_maps_", "stability_map")):
+        assert {r for r in counts if r.startswith(prefix)} == {f"{prefix}{s}" for s, st in cfg.items()
+                                                              if key is None or key in st}, (prefix, counts)
     assert counts.get("modal_constants") == len(cfg)
     assert counts.get("transient") == sum(len(st["cases"]) for st in cfg.values() if "transient" in st)
     # one job per study builds its configured tables
@@ -94,7 +98,6 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     assert all(counts[r] == 1 for r in counts if r.startswith(("figures_", "map_figures_")))
     assert {r for r in counts if r.startswith("map_figures_")} == {
         f"map_figures_{s}" for s, st in cfg.items() if "stability_map" in st or "omega_sweep" in st}
-    assert counts.get("stability_map") == sum(len(st["cases"]) for st in cfg.values() if "stability_map" in st)
 
 
 def test_configfile_selects_exactly_its_studies_in_an_empty_directory(tmp_path):

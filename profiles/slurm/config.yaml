@@ -19,5 +19,3 @@ set-resources:
     mem_mb: 4000
   response:
     runtime: 10
-  stability_map:
-    runtime: 10

@@ -3,26 +3,32 @@
 # Targets: maps_targets() in common.smk.
 
 
-rule stability_map:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-        levels="results/{study}/taguchi_levels/{case}.parquet",
-    output:
-        "results/{study}/stability/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-        spec=lambda w: STUDIES[w.study]["stability_map"],
-        paper_gains=lambda w: paper_gains(w.study, w.case),
-    priority: 20  # the longest jobs after the designs
-    log:
-        "logs/{study}/stability/{case}.log",
-    resources:
-        runtime=20,
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/stability_map.py"
+# One job per study computes the maps of all its cases (one process: the engine and its compiled
+# kernels are loaded once); one Parquet file per case.
+for _sid in MAP_STUDIES:
+
+    rule:
+        name:
+            f"stability_maps_{_sid}"
+        input:
+            arm=arm_file(_sid),
+            gains=case_files("gains", cases_of([_sid])),
+            levels=case_files("taguchi_levels", cases_of([_sid])),
+        output:
+            case_files("stability", cases_of([_sid])),
+        params:
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+            spec=STUDIES[_sid]["stability_map"],
+            paper_gains=[paper_gains(_sid, c) for c in STUDIES[_sid]["cases"]],
+        priority: 20  # the longest jobs after the designs
+        log:
+            f"logs/{_sid}/stability.log",
+        resources:
+            runtime=60,
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/stability_map.py"
 
 
 rule omega_sweep:

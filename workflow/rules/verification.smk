@@ -3,25 +3,30 @@
 # Cases: VERIFICATION_CASES in common.smk (a study's optional `nonlinear: {enabled, max_periods, rtol, atol}`).
 
 
-rule nonlinear:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-        periodic="results/{study}/periodic/{case}.parquet",
-    output:
-        "results/{study}/nonlinear/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-        nonlinear=lambda w: STUDIES[w.study].get("nonlinear") or {},
-    priority: 10  # long: start before the light jobs
-    log:
-        "logs/{study}/nonlinear/{case}.log",
-    resources:
-        runtime=20,
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/nonlinear.py"
+# One job per study settles the nonlinear loops of all its cases; one Parquet file per case.
+for _sid in VERIFICATION_STUDIES:
+
+    rule:
+        name:
+            f"nonlinear_{_sid}"
+        input:
+            arm=arm_file(_sid),
+            gains=case_files("gains", cases_of([_sid])),
+            periodic=case_files("periodic", cases_of([_sid])),
+        output:
+            case_files("nonlinear", cases_of([_sid])),
+        params:
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+            nonlinear=STUDIES[_sid].get("nonlinear") or {},
+        priority: 10  # long: start before the light jobs
+        log:
+            f"logs/{_sid}/nonlinear.log",
+        resources:
+            runtime=60,
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/nonlinear.py"
 
 
 rule verification:
