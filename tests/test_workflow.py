@@ -82,14 +82,12 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     counts = _job_counts(out)
     cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]
     n_cases = sum(len(st["cases"]) for st in cfg.values())
-    for rule in ("taguchi", "response"):
-        assert counts.get(rule) == n_cases, (rule, counts)
-    # the nonlinear check, the maps, the fidelity analyses: one job per study
-    for prefix, key in (("nonlinear_", None), ("stability_maps_", "stability_map")):
+    assert counts.get("taguchi") == n_cases, counts
+    # the closed-loop responses, the nonlinear check, the maps: one job per study
+    for prefix, key in (("response_", None), ("nonlinear_", None), ("stability_maps_", "stability_map")):
         assert {r for r in counts if r.startswith(prefix)} == {f"{prefix}{s}" for s, st in cfg.items()
                                                               if key is None or key in st}, (prefix, counts)
     assert counts.get("modal_constants") == len(cfg)
-    assert counts.get("transient") == sum(len(st["cases"]) for st in cfg.values() if "transient" in st)
     # one job per study builds its configured tables
     assert {r for r in counts if r.startswith("tables_")} == {f"tables_{s}" for s, st in cfg.items() if st.get("tables")}
     assert all(counts[r] == 1 for r in counts if r.startswith("tables_"))
@@ -264,7 +262,7 @@ def test_slurm_profile_parses_and_dry_run_lists_jobs(tmp_path):
     assert "taguchi" in profile["set-resources"]
     out = _run(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n")
     counts = _job_counts(out)
-    for rule in ("taguchi", "response", "tables_single_link", "figures_single_link"):
+    for rule in ("taguchi", "response_single_link", "tables_single_link", "figures_single_link"):
         assert counts.get(rule, 0) >= 1, (rule, counts)
     assert "slurm" in out.lower()
 

@@ -17,5 +17,3 @@ set-resources:
   taguchi:
     runtime: 30
     mem_mb: 4000
-  response:
-    runtime: 10

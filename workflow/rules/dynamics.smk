@@ -1,5 +1,5 @@
 # Compute stages: modal constants -> Taguchi design -> Floquet multipliers -> periodic response
-# -> tip motion and actuator forces (rule response), and the transient response where configured.
+# -> tip motion and actuator forces, and the transient response where configured (rule response_<study>).
 
 
 rule modal_constants:
@@ -35,39 +35,29 @@ rule taguchi:
         "../scripts/taguchi.py"
 
 
-# One job per designed case for its closed loop: the Floquet multipliers (uncontrolled, designed and
-# the paper's gains), the periodic response and, from it, the tip motion and actuator forces.  Three
-# stages, three Parquet files; one process, so the engine and the tables are loaded once per case.
-rule response:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-    output:
-        floquet="results/{study}/floquet/{case}.parquet",
-        periodic="results/{study}/periodic/{case}.parquet",
-        inverse="results/{study}/inverse/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-        paper_gains=lambda w: paper_gains(w.study, w.case),
-    log:
-        "logs/{study}/response/{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/response.py"
+# One job per study for the closed loops of its designed cases: the Floquet multipliers (uncontrolled,
+# designed and the paper's gains), the periodic response and, from it, the tip motion and actuator
+# forces, and the transient response where a case configures one.  One Parquet file per stage and
+# case; one process, so the engine and the tables are loaded once per study.
+for _sid in STUDIES:
 
-
-rule transient:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-    output:
-        "results/{study}/transient/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-    log:
-        "logs/{study}/transient/{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/transient.py"
+    rule:
+        name:
+            f"response_{_sid}"
+        input:
+            arm=arm_file(_sid),
+            gains=case_files("gains", cases_of([_sid])),
+        output:
+            floquet=case_files("floquet", cases_of([_sid])),
+            periodic=case_files("periodic", cases_of([_sid])),
+            inverse=case_files("inverse", cases_of([_sid])),
+            transient=case_files("transient", [(_sid, c) for c in STUDIES[_sid]["cases"] if has_transient(_sid, c)]),
+        params:
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+            paper_gains=[paper_gains(_sid, c) for c in STUDIES[_sid]["cases"]],
+        log:
+            f"logs/{_sid}/response.log",
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/response.py"
