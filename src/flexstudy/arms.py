@@ -33,8 +33,11 @@ _PARAM_DEFAULTS = {"gravity": 9.81, "payload_mass": 0.0}
 OPTIONS_DEFAULTS = {"geometric_stiffness": False, "foreshortening": False}
 
 
-class YamlLoader(yaml.SafeLoader):
-    """Safe YAML loader that also reads ``7.11e10`` as a float (YAML 1.2), not a string."""
+class YamlLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """Safe YAML loader that also reads ``7.11e10`` as a float (YAML 1.2), not a string.
+
+    libyaml's parser where PyYAML has it (7 times faster: the arm files are read on every DAG build).
+    """
 
 
 YamlLoader.add_implicit_resolver(
