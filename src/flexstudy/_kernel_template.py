@@ -42,10 +42,14 @@ def _comm_add(a, b, c, out, t1, t2):
 def _expm(a, out, w, logdet):
     """out = exp(a); w scratch of shape (6, M, M) (same dtype as a).
 
+    The number of squarings s follows from :math:`\\alpha = \\max(\\|A^4\\|^{1/4}, \\|A^5\\|^{1/5})`
+    (Frobenius norm, :math:`\\|A^5\\| \\le \\|A^4\\|\\|A\\|`; Al-Mohy & Higham 2009, thm 4.2):
+    :math:`\\alpha 2^{-s} \\le 0.75` keeps the degree-16 truncation error below unit round-off.
+
     Returns :math:`\\log|\\det e^a|` when ``logdet`` (else 0): :math:`2^s\\log|\\det T|` of the
     Taylor factor :math:`T \\approx e^{a/2^s}` (LU; T is well conditioned, its singular values lie
-    within :math:`e^{\\pm 0.75}`), the exact determinant of :math:`T^{2^s}` at any stiffness, where an
-    LU of the squared result would lose its small singular values.
+    within :math:`e^{\\pm\\|a\\|/2^s}`, a few units at most), the exact determinant of :math:`T^{2^s}` at
+    any stiffness, where an LU of the squared result would lose its small singular values.
     """
     nu2 = 0.0
     for i in range(M):
@@ -58,17 +62,34 @@ def _expm(a, out, w, logdet):
             for j in range(M):
                 out[i, j] = np.nan
         return np.nan
-    s = 0
-    if nu > _THETA:
-        s = int(math.ceil(math.log2(nu / _THETA)))
-    f = math.ldexp(1.0, -s)
     a1, a2, a3, a4, p, q = w[0], w[1], w[2], w[3], w[4], w[5]
+    # the powers of the unscaled matrix; the scaling 2^-s is exact, so A^k 2^-ks are the powers of A 2^-s
+    _mm(a, a, a2)
+    _mm(a2, a2, a4)
+    n4 = 0.0
+    for i in range(M):
+        for j in range(M):
+            v = a4[i, j]
+            n4 += v.real * v.real + v.imag * v.imag
+    n4 = math.sqrt(n4)
+    # Al-Mohy & Higham (2009), thm 4.2: the Taylor remainder from degree 17 is bounded with
+    # alpha = max(||A^4||^(1/4), ||A^5||^(1/5)) in place of ||A|| (here ||A^5|| <= ||A^4|| ||A||),
+    # far smaller than ||A|| for the non-normal step exponents of the stiff loops
+    alpha = nu
+    if math.isfinite(n4):
+        alpha = min(nu, max(n4 ** 0.25, (n4 * nu) ** 0.2))
+    s = 0
+    if alpha > _THETA:
+        s = int(math.ceil(math.log2(alpha / _THETA)))
+    f = math.ldexp(1.0, -s)
+    f2 = f * f
+    f4 = f2 * f2
     for i in range(M):
         for j in range(M):
             a1[i, j] = a[i, j] * f
-    _mm(a1, a1, a2)
+            a2[i, j] *= f2
+            a4[i, j] *= f4
     _mm(a2, a1, a3)
-    _mm(a2, a2, a4)
     c = _C
     # p = c16 A^4 + B_3,  B_j = c_{4j} I + c_{4j+1} A + c_{4j+2} A^2 + c_{4j+3} A^3
     for i in range(M):
