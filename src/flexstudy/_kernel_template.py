@@ -17,7 +17,7 @@ _S3 = math.sqrt(3.0)
 _S15 = math.sqrt(15.0)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _mm(a, b, out):
     """out = a @ b (square, no aliasing)."""
     for i in range(M):
@@ -28,7 +28,7 @@ def _mm(a, b, out):
             out[i, j] = acc
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _comm_add(a, b, c, out, t1, t2):
     """out += c * (a @ b - b @ a)."""
     _mm(a, b, t1)
@@ -38,7 +38,7 @@ def _comm_add(a, b, c, out, t1, t2):
             out[i, j] += c * (t1[i, j] - t2[i, j])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _expm(a, out, w, logdet):
     """out = exp(a); w scratch of shape (6, M, M) (same dtype as a).
 
@@ -115,7 +115,7 @@ def _expm(a, out, w, logdet):
     return ld
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _logabsdet(a, lu):
     """log|det a| by LU with partial pivoting (a is not modified); -inf if singular."""
     for i in range(M):
@@ -146,7 +146,7 @@ def _logabsdet(a, lu):
     return acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _exponent(A, h, method, om, t1, t2, t3):
     """Magnus step exponent from the node values A (nn, M, M) into om."""
     if method == 4:
@@ -182,7 +182,7 @@ def _exponent(A, h, method, om, t1, t2, t3):
         _comm_add(x, y, 1.0 / 240.0, om, t1, t2)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _advance(A, h, method, phi, group_out, k, group, work, logdet):
     """One step: E = exp(Omega(A)), phi <- E phi (reset every ``group`` steps when group > 0); returns log|det E|."""
     om, E, t1, t2 = work[0], work[1], work[2], work[3]
@@ -204,55 +204,51 @@ def _advance(A, h, method, phi, group_out, k, group, work, logdet):
     return ld
 
 
-@njit(cache=True, nogil=True)
-def propagate_affine(coef, G, h, method, k0, group, phi, ld, out, logdet):
-    """Advance entries of an affine system over a block of steps.
+@njit(cache=True, fastmath={"contract"}, nogil=True)
+def propagate(coef, G, V, h, method, k0, group, phi, ld, out, logdet):
+    """Advance batch entries over a block of L steps (the one entry point of the engine).
 
     Parameters
     ----------
-    coef : (b, K) coefficients of the entries.
-    G : (L, nn, K, M, M) pieces at the Gauss nodes of the block's L steps (scaled).
+    coef, G : affine systems, :math:`P = \\sum_c` ``coef[e, c] * G[k, q, c]``: coef (b, K) and the
+        pieces G (L, nn, K, M, M) at the Gauss nodes of the block's steps (scaled); with b rows
+        in coef.  For a system given by its values, coef has no rows and
+    V : (b, L, nn, M, M) the values at the nodes (else a dummy).
     h : step, s.  method : 4 or 6.  k0 : index of the block's first step.
     group : 0 to accumulate the whole product in ``phi`` (b, M, M); else the
         products of runs of ``group`` steps go to ``out`` (b, steps // group, M, M),
         run j = (k0 + local step) // group.
     ld : (b,) running sum of log|det| of the step propagators (when ``logdet``).
     """
-    b, K = coef.shape
-    L, nn = G.shape[0], G.shape[1]
+    affine = coef.shape[0] > 0
+    K = coef.shape[1]
+    b = phi.shape[0]
+    L, nn = (G.shape[0], G.shape[1]) if affine else (V.shape[1], V.shape[2])
     work = np.empty((16, M, M))
-    A = np.empty((nn, M, M))
+    buf = np.empty((nn, M, M))
     for e in range(b):
         pe = phi[e]
         oe = out[e]
         acc = 0.0
         for k in range(L):
-            for q in range(nn):
-                for i in range(M):
-                    for j in range(M):
-                        v = 0.0
-                        for c in range(K):
-                            v += coef[e, c] * G[k, q, c, i, j]
-                        A[q, i, j] = v
+            if affine:
+                for q in range(nn):
+                    for i in range(M):
+                        for j in range(M):
+                            buf[q, i, j] = coef[e, 0] * G[k, q, 0, i, j]
+                    for c in range(1, K):
+                        cc = coef[e, c]
+                        for i in range(M):
+                            for j in range(M):
+                                buf[q, i, j] += cc * G[k, q, c, i, j]
+                A = buf
+            else:
+                A = V[e, k]
             acc += _advance(A, h, method, pe, oe, k0 + k, group, work, logdet)
         ld[e] += acc
 
 
-@njit(cache=True, nogil=True)
-def propagate_values(V, h, method, k0, group, phi, ld, out, logdet):
-    """As :func:`propagate_affine` with the node values given: V (b, L, nn, M, M)."""
-    b, L, nn = V.shape[0], V.shape[1], V.shape[2]
-    work = np.empty((16, M, M))
-    for e in range(b):
-        pe = phi[e]
-        oe = out[e]
-        acc = 0.0
-        for k in range(L):
-            acc += _advance(V[e, k], h, method, pe, oe, k0 + k, group, work, logdet)
-        ld[e] += acc
-
-
-@njit(cache=True, nogil=True)
+@njit(cache=True, fastmath={"contract"}, nogil=True)
 def expm_many(a, out):
     """out[k] = exp(a[k]) for a stack (n, M, M), real or complex."""
     n = a.shape[0]

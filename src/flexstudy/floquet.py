@@ -103,7 +103,7 @@ _S15 = np.sqrt(15.0)
 _SAMPLES = 64
 #: Bytes of the pieces (or node values) of one block of steps: they stay in the per-core L2 cache
 #: while the kernel runs through the batch entries.
-_BLOCK_BYTES = 2**18
+_BLOCK_BYTES = 2**20
 #: Largest cache of affine pieces at the Magnus nodes within one call, bytes.
 _PIECE_CACHE_BYTES = 2**26
 #: Largest step count whose pieces are cached across calls.
@@ -497,15 +497,14 @@ class _Engine:
             pieces = self._cached_pieces((steps, t0, h, k0, k1), tt)
             G = pieces.reshape(k1 - k0, nn, pieces.shape[1], m, m)
             coef = np.ascontiguousarray(self._coef[idx])
-            _kernels.kernels(m).propagate_affine(coef, G, h, mid, k0, group, phi, ld, out, logdet)
+            _kernels.kernels(m).propagate(coef, G, _kernels.no_values(m), h, mid, k0, group, phi, ld, out, logdet)
         else:
             for c0 in range(0, len(idx), 256):
                 sel = idx[c0:c0 + 256]
                 V = self.nodes_P(sel, tt).reshape(len(sel), k1 - k0, nn, m, m)
-                sl = slice(c0, c0 + len(sel))
-                p, l, o = phi[sl], ld[sl], out[sl]
-                _kernels.kernels(m).propagate_values(V, h, mid, k0, group, p, l, o, logdet)
-                phi[sl], ld[sl], out[sl] = p, l, o
+                sl = slice(c0, c0 + len(sel))  # views: the kernel writes into phi, ld, out
+                _kernels.kernels(m).propagate(_kernels.NO_COEF, _kernels.no_values(m), V, h, mid, k0, group,
+                                              phi[sl], ld[sl], out[sl], logdet)
 
     def products(self, idx, t0: float, t1: float, steps: int, group: int):
         """Scaled products of runs of ``group`` step propagators over [t0, t1] (``steps`` uniform steps).
@@ -604,14 +603,16 @@ def _observed_order(d1, r1, d2, r2, p):
     with np.errstate(divide="ignore", invalid="ignore"):
         qc = np.log(np.where(ok, ratio, 1.0)) / np.log(np.where(eq, r1, 2.0))
     est = np.where(np.isfinite(qc), qc, float(p))
-    rest = ok & ~eq
-    if rest.any():
-        lo, hi = np.full(d1.shape, 0.25), np.full(d1.shape, float(p) + 2)
-        for _ in range(24):  # bisection; the model ratio grows with q
+    for i in np.flatnonzero(ok & ~eq):  # bisection (q to 1e-3); the model ratio grows with q
+        a, b, target = float(r1[i]), float(r2[i]), float(ratio[i])
+        lo, hi = 0.25, float(p) + 2.0
+        for _ in range(14):
             mid = 0.5 * (lo + hi)
-            f = (r1**mid - 1.0) / (1.0 - r2 ** (-mid))
-            lo, hi = np.where(f < ratio, mid, lo), np.where(f < ratio, hi, mid)
-        est = np.where(rest, 0.5 * (lo + hi), est)
+            if (a**mid - 1.0) / (1.0 - b ** (-mid)) < target:
+                lo = mid
+            else:
+                hi = mid
+        est[i] = 0.5 * (lo + hi)
     q = np.where(ok, np.clip(est, 1.0, p), q)
     return np.where(ok & ~same, 1.0, q)  # sign change: not (yet) asymptotic
 
@@ -737,7 +738,9 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             # observed order from the last two differences where both stand above round-off
             floor = 1e3 * np.finfo(float).eps * np.maximum(1.0, np.abs(rho_a))
             both = (np.abs(d) > floor) & (np.abs(d_prev[sub]) > floor)
-            qa = np.where(both, _observed_order(d_prev[sub], r_prev[sub], d, ratio, p), q[sub])
+            qa = q[sub].copy()
+            if both.any():
+                qa[both] = _observed_order(d_prev[sub][both], r_prev[sub][both], d[both], ratio[both], p)
             with np.errstate(invalid="ignore"):
                 est_a = np.abs(d) / (ratio**qa - 1.0)
             est_a = np.where(np.isfinite(est_a), est_a, np.inf)
@@ -775,9 +778,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
     phi = eng.unscale(phi)
     mult = _eig_sorted(phi)
     tint = np.empty(B)
-    for n in np.unique(n1):
-        idx = np.where(n1 == n)[0]
-        tint[idx] = eng.trace_integral(idx, int(np.clip(n // 4, 64, 1024)))
+    tint[:] = eng.trace_integral(np.arange(B), int(np.clip(n1.max() // 4, 64, 1024)))  # one grid for the batch
     with np.errstate(over="ignore"):
         resid = np.abs(np.expm1(ld - tint))
     return FloquetResult(monodromy=phi, multipliers=mult, rho_max=np.abs(mult[:, 0]), error_estimate=est,

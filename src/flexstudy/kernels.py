@@ -13,11 +13,18 @@ Specialised per matrix size
     ``m x m`` system :func:`kernels` writes a copy with ``M = m`` into the cache
     folder (:func:`flexstudy.cache.cache_dir`, ``kernels/``) and imports it, so
     every loop has a constant trip count (unrolled and vectorised by LLVM: 2-3
-    times faster than the same loops over a run-time size).  Numba caches the
-    machine code beside the copy; the first use of a size compiles (a few
-    seconds), later processes load it.  With the disk cache off the copy goes
-    to a temporary folder of the process.
+    times faster than the same loops over a run-time size), and the helpers are
+    inlined into the entry points (another 15-25 %).  Numba caches the machine
+    code beside the copy; the first use of a size compiles it (about 10 s, once
+    per machine and size, under a file lock so that concurrent jobs wait for one
+    compilation), later processes load it (about 0.3 s with Numba's start-up).
+    With the disk cache off the copy goes to a temporary folder of the process.
 
+Arithmetic
+    IEEE double precision as written, except that a product and a sum may be
+    fused into one FMA instruction (``fastmath={"contract"}``: one rounding
+    instead of two, ~10 % faster); no reassociation.  The machine code is the
+    host's, so results are bit-identical between runs on one machine.
 The exponential (one implementation, also behind :func:`flexstudy.expm.expm_stack`)
     Degree-16 Taylor polynomial by Paterson-Stockmeyer after exact scaling by a
     power of two to a Frobenius norm at most 0.75 (truncation error below unit
@@ -29,6 +36,7 @@ The determinant of every step propagator
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -36,9 +44,16 @@ import sys
 import tempfile
 from pathlib import Path
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock (concurrent first uses then compile twice)
+    fcntl = None
+
+import numpy as np
+
 from .cache import cache_dir
 
-__all__ = ["kernels"]
+__all__ = ["kernels", "no_values", "NO_COEF"]
 
 _TEMPLATE = Path(__file__).with_name("_kernel_template.py")
 _LOADED: dict = {}
@@ -55,8 +70,8 @@ def _folder() -> Path:
 
 
 def kernels(m: int):
-    """The compiled kernel module for ``m x m`` matrices (functions ``propagate_affine``,
-    ``propagate_values``, ``expm_many``; see ``_kernel_template.py``)."""
+    """The compiled kernel module for ``m x m`` matrices (``propagate``, the engine's entry point,
+    compiled on loading; ``expm_many``, on first use; see ``_kernel_template.py``)."""
     m = int(m)
     mod = _LOADED.get(m)
     if mod is not None:
@@ -78,9 +93,32 @@ def kernels(m: int):
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         os.replace(tmp, path)  # atomic: concurrent jobs see the whole file or none
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
+    # one process compiles a size (or loads it from Numba's cache), concurrent ones wait and then load
+    with open(folder / f"{name}.lock", "w") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+        _warm(mod, m)
     _LOADED[m] = mod
     return mod
+
+
+def _warm(mod, m: int) -> None:
+    """Compile (or load) the entry point for the argument types the engine passes."""
+    phi = np.tile(np.eye(m), (1, 1, 1))
+    ld = np.zeros(1)
+    out = np.empty((1, 0, m, m))
+    mod.propagate(np.ones((1, 1)), np.zeros((1, 2, 1, m, m)), no_values(m), 0.1, 4, 0, 0, phi, ld, out, True)
+
+
+@functools.lru_cache(maxsize=None)
+def no_values(m: int) -> np.ndarray:
+    """The unused V argument of ``propagate`` for affine systems (of V's type)."""
+    return np.zeros((1, 1, 1, m, m))
+
+
+#: The unused coef argument of ``propagate`` for systems given by their values (no rows).
+NO_COEF = np.zeros((0, 1))
