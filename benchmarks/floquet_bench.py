@@ -12,7 +12,7 @@ batch of PD gains:
 
 once with ``flexstudy.floquet(arm, omega, gains, tol=1e-10)`` (the designs'
 accuracy; best of ``--reps`` runs, also timed for the non-stiff trials alone,
-i.e. without the T-R kd2 = 35 trials whose steps the stiffness rule sets) and
+i.e. without the stiff T-R kd2 = 35 trials) and
 once with ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10, atol=1e-12)``
 on the flattened matrix ODE Phi' = P(t) Phi, one solve per trial (a single
 run).  A solve that exceeds ``--budget`` seconds of wall clock is aborted; its
@@ -214,7 +214,7 @@ def expm_section(size, reps, tr_case):
     target = 10.0 ** rng.uniform(0.0, 1.0, size)  # 1-norms log-uniform in [1, 10]
     a *= (target / np.abs(a).sum(axis=-2).max(axis=-1))[:, None, None]
     bench_expm(a, f"{size} random 6x6, 1-norm 1-10", reps)
-    # The engine's own step exponents (balancing aside): the T-R batch at its largest step count.
+    # Step matrices h P(t) of the T-R batch at its largest step count (balancing aside).
     res = tr_case["result"]
     steps = int(res.steps_used.max())
     idx = np.where(res.steps_used == steps)[0]

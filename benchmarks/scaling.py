@@ -94,7 +94,7 @@ def section_tol(sl, tr, tols, reps):
     print("| --- | --- | --- | --- | --- |")
     g_sl = l9_gains(SL_LEVELS)
     g_tr = l9_gains(TR_LEVELS)
-    keep = g_tr["kd2"] < 1.0  # drop the stiff kd2 = 35 trials (the stiffness rule sets their steps)
+    keep = g_tr["kd2"] < 1.0  # drop the stiff kd2 = 35 trials (max|eig P| ~ 2.8e5 1/s)
     g_tr = {k: v[keep] for k, v in g_tr.items()}
     for tol in tols:
         row = [f"{tol:.0e}"]
