@@ -39,6 +39,17 @@ def _comm_add(a, b, c, out, t1, t2):
 
 
 @njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+def _fro(a):
+    """Frobenius norm (real or complex)."""
+    acc = 0.0
+    for i in range(M):
+        for j in range(M):
+            v = a[i, j]
+            acc += v.real * v.real + v.imag * v.imag
+    return math.sqrt(acc)
+
+
+@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _expm(a, out, w, logdet):
     """out = exp(a); w scratch of shape (6, M, M) (same dtype as a).
 
@@ -51,12 +62,7 @@ def _expm(a, out, w, logdet):
     within :math:`e^{\\pm\\|a\\|/2^s}`, a few units at most), the exact determinant of :math:`T^{2^s}` at
     any stiffness, where an LU of the squared result would lose its small singular values.
     """
-    nu2 = 0.0
-    for i in range(M):
-        for j in range(M):
-            v = a[i, j]
-            nu2 += v.real * v.real + v.imag * v.imag
-    nu = math.sqrt(nu2)
+    nu = _fro(a)
     if not math.isfinite(nu):
         for i in range(M):
             for j in range(M):
@@ -66,12 +72,7 @@ def _expm(a, out, w, logdet):
     # the powers of the unscaled matrix; the scaling 2^-s is exact, so A^k 2^-ks are the powers of A 2^-s
     _mm(a, a, a2)
     _mm(a2, a2, a4)
-    n4 = 0.0
-    for i in range(M):
-        for j in range(M):
-            v = a4[i, j]
-            n4 += v.real * v.real + v.imag * v.imag
-    n4 = math.sqrt(n4)
+    n4 = _fro(a4)
     # Al-Mohy & Higham (2009), thm 4.2: the Taylor remainder from degree 17 is bounded with
     # alpha = max(||A^4||^(1/4), ||A^5||^(1/5)) in place of ||A|| (here ||A^5|| <= ||A^4|| ||A||),
     # far smaller than ||A|| for the non-normal step exponents of the stiff loops

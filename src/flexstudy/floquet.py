@@ -357,8 +357,8 @@ def _round_steps(n) -> np.ndarray:
 class _Engine:
     """One system prepared for integration: balancing, optional affine pieces, chunked kernels."""
 
-    def __init__(self, system, method: MagnusMethod, context: str):
-        self.system, self.method, self.context = system, method, context
+    def __init__(self, system, method: MagnusMethod, context):
+        self.system, self.method, self._context = system, method, context
         self.period = float(system.period)
         self.batch = int(system.batch)
         aff = getattr(system, "affine", None)
@@ -388,6 +388,12 @@ class _Engine:
         self.scale = self.d[None, :] / self.d[:, None]  # (D^-1 P D)_ij = P_ij d_j / d_i, exact
 
     # -- helpers -------------------------------------------------------------------------------
+    @property
+    def context(self) -> str:
+        """The case description for messages (``context`` may be a callable, evaluated only here)."""
+        c = self._context
+        return c() if callable(c) else c
+
     def _check(self, a, what, idx=None):
         if not np.all(np.isfinite(a)):
             extra = "" if idx is None else f" (batch entries {np.asarray(idx)[:10].tolist()} ...)"
@@ -653,8 +659,8 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         error estimate then compares with ``steps // 2``.
     max_steps : int
         Largest step count the adaptive choice may use.
-    context : str
-        Case description for error messages.
+    context : str or callable
+        Case description for error messages (a callable returning it is called only for a message).
 
     Returns
     -------
@@ -773,7 +779,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
     fin = np.all(np.isfinite(phi), axis=(-2, -1))
     if not fin.all():
         bad = np.where(~fin)[0]
-        raise NumericalError(f"non-finite monodromy matrix for {context or 'this system'} (batch entries "
+        raise NumericalError(f"non-finite monodromy matrix for {eng.context or 'this system'} (batch entries "
                              f"{bad[:10].tolist()}); method={meth.name}, steps={np.unique(n1[bad]).tolist()}")
     phi = eng.unscale(phi)
     mult = _eig_sorted(phi)

@@ -45,7 +45,7 @@ def floquet(arm, omega: float, gains: dict | None = None, steps: int | None = No
         theta=num["stiffness_theta"],
         tol=num["tol"] if tol is None else tol,
         steps=steps,
-        context=_context(arm, omega, gains),
+        context=lambda: _context(arm, omega, gains),  # formatted only for an error message
     )
 
 
