@@ -621,9 +621,10 @@ def test_error_below_tol_tr(tr_arm, omega_over_pi, tol):
 
 
 def test_steps_follow_tol(single_link_arm):
-    # magnus4: error ~ N^-4, so 1000x tighter asks for ~1000^(1/4) = 5.6x the steps
+    # magnus4: error ~ N^-4, so 1000x tighter asks for ~1000^(1/4) = 5.6x the steps (from 1e-9: at
+    # 1e-7 the count is the floor of the three-count verification, 64 = 4 min_steps)
     g = {"kp1": [20.0], "kd1": [10.0]}
-    n = [int(flexstudy.floquet(single_link_arm, 6 * np.pi, g, tol=t).steps_used[0]) for t in (1e-7, 1e-10)]
+    n = [int(flexstudy.floquet(single_link_arm, 6 * np.pi, g, tol=t).steps_used[0]) for t in (1e-9, 1e-12)]
     assert 3.0 <= n[1] / n[0] <= 10.0, n
 
 

@@ -48,6 +48,19 @@ def test_map_within_tol_of_tight_engine(single_link_arm, sl_map):
     np.testing.assert_array_less(np.abs(sl_map["rho_max"].to_numpy() - tight.rho_max), 1e-7)
 
 
+def test_tr_map_band_within_tol_of_tight_engine(tr_arm):
+    # T-R at pi, kp2 = 0.02285, kd2 = 0.039231 (the designed 1pi values): in the band kd1 ~ 12 the
+    # (16, 32) pair agrees by chance (estimate 4e-9) while 32 steps are 7e-7 off; an entry is now
+    # accepted only on three counts
+    kp1, kd1 = np.meshgrid(np.linspace(2.0, 18.0, 12), np.linspace(9.0, 13.0, 12))
+    n = kp1.size
+    gains = {"kp1": kp1.ravel(), "kp2": np.full(n, 0.02285), "kd1": kd1.ravel(), "kd2": np.full(n, 0.039231)}
+    res = flexstudy.floquet(tr_arm, np.pi, gains, tol=1e-7)
+    tight = flexstudy.floquet(tr_arm, np.pi, gains, tol=1e-11)
+    np.testing.assert_array_less(np.abs(res.rho_max - tight.rho_max), 1e-7 * np.maximum(1.0, tight.rho_max))
+    assert np.all(res.steps_used >= 64)
+
+
 def test_map_equals_rho_max_tr(tr_arm):
     kp, kd = np.array([2.0, 13.0]), np.array([6.0, 28.0])
     df = maps.stability_map(tr_arm, 4 * np.pi, TR_BASE, "kp1", "kd1", kp, kd)

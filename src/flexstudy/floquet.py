@@ -18,7 +18,10 @@ Accuracy on request
     (:math:`p` the method's order); from it the step count that meets ``tol``
     is predicted (with a safety factor, at most 8 times the previous count),
     computed, and verified against the previous count; if the verified
-    estimate is still above ``tol`` the cycle repeats.  Once three counts are
+    estimate is still above ``tol`` the cycle repeats.  No entry is accepted on
+    the first pair alone (a pre-asymptotic coarse count can agree with the next by
+    chance): acceptance needs three counts, so the accepted count is at least
+    ``4 * min_steps``.  Once three counts are
     known the observed order of convergence replaces :math:`p` where it is lower
     (pre-asymptotic behaviour, or an :math:`O(h^{p/2})` nearly defective
     multiplier), so the estimate stays conservative.  Every result carries
@@ -723,9 +726,13 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         q = np.full(B, float(p))
         cap = int(_round_steps(max_steps))
         done = np.zeros(B, dtype=bool)
+        # an entry is accepted only on an estimate from its last two differences (three counts): the
+        # first pair's estimate only predicts, since a pre-asymptotic coarse count can agree with the
+        # next by chance (at tol 1e-7, 32 steps were accepted with an estimate 4e-9 and an error 7e-7)
+        verified = np.zeros(B, dtype=bool)
         for _ in range(_MAX_ROUNDS):
             tol_b = _tol_scale(tol, rho)
-            active = ~done & (est > tol_b) & (n1 < cap)
+            active = ~done & ((est > tol_b) | ~verified) & (n1 < cap)
             if not active.any():
                 break
             sub = np.where(active)[0]
@@ -734,9 +741,11 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             # where the current count blew up (a stiff loop at too coarse steps) it cannot be the
             # partner of the estimate: the new count gets a fresh partner at half of it
             blown = ~np.isfinite(rho[sub])
+            verified[sub] = True
             if blown.any():
                 bsub, half = sub[blown], n_new[blown] // 2
                 rho[bsub], n1[bsub], d_prev[bsub] = _rho_of(eng.monodromies(bsub, half, False)[0]), half, np.nan
+                verified[bsub] = False  # a fresh pair: one difference only
             phi_a, ld_a = eng.monodromies(sub, n_new)
             rho_a = _rho_of(phi_a)
             ratio = n_new / n1[sub]
