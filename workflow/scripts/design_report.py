@@ -28,8 +28,10 @@ for path in sm.output.figures:
     if kind == "schedule":
         paper = {v["omega"] / 3.141592653589793: v["paper"] for v in st["cases"].values() if v["paper"]}
         label = {"single_link_2023": "paper, Table VI", "tr_2022": "paper, Table 7"}.get(st["reference"], "paper")
+        target = st["schedule"]["target"]
+        unit = " 1/s" if target == "decay_rate" else ""  # rho_d is dimensionless
         fig = fig_schedule(schedules[sid], st["gain_names"], st["gain_units"], pd.concat(gains[sid]), paper, label,
-                           title=f"{sid}: gains scheduled over Ω ({st['schedule']['target']} = {st['schedule']['target_value']:.6g})")
+                           title=f"{sid}: gains scheduled over Ω ({target} = {st['schedule']['target_value']:.6g}{unit})")
     elif kind == "robustness":
         fig = fig_robustness(samples[sid], summaries[sid], rho_d, sweeps[sid] if len(sweeps[sid]) else None,
                              limits[sid] if len(limits[sid]) else None, title=f"{sid}: |ρ|max on arms with uncertain parameters")
