@@ -378,7 +378,8 @@ class _Engine:
             self._check(g, "state matrix P(t)")
             self.m = g.shape[-1]
             self._coef = aff.coef
-            r = np.abs(g).sum(axis=1).max(axis=0)  # unit coefficients: D does not depend on the batch
+            # unit coefficients: D does not depend on the batch (so it is cached with the pieces)
+            self.d = _cached(aff, ("balance", _SAMPLES), lambda: _balance(np.abs(g).sum(axis=1).max(axis=0)))
         else:
             r = None
             for idx in self._chunks(np.arange(self.batch), 4096):
@@ -387,7 +388,7 @@ class _Engine:
                 p = np.abs(p).max(axis=(0, 1))
                 r = p if r is None else np.maximum(r, p)
             self.m = r.shape[-1]
-        self.d = _balance(r)
+            self.d = _balance(r)
         self.scale = self.d[None, :] / self.d[:, None]  # (D^-1 P D)_ij = P_ij d_j / d_i, exact
 
     # -- helpers -------------------------------------------------------------------------------
