@@ -582,8 +582,7 @@ class _Engine:
         return ww @ np.asarray(sub.trace(tt), dtype=float)
 
 
-def _eig_sorted(phi):
-    mult = np.linalg.eigvals(phi)
+def _sorted_by_modulus(mult):
     order = np.argsort(-np.abs(mult), axis=-1, kind="stable")
     return np.take_along_axis(mult, order, axis=-1)
 
@@ -591,13 +590,22 @@ def _eig_sorted(phi):
 _GAUSS8 = np.polynomial.legendre.leggauss(8)
 
 
-def _rho_of(phi):
-    """|rho|max of each (scaled) monodromy matrix; inf where it is not finite (a coarse count that blew up)."""
+def _spectrum(phi):
+    """Eigenvalues (b, m) and |rho|max (b,) of each (scaled) monodromy matrix; NaN eigenvalues and
+    |rho|max = inf where it is not finite (a coarse count that blew up).  The scaling is an exact
+    diagonal similarity: the eigenvalues are those of the unscaled matrix."""
     fin = np.all(np.isfinite(phi), axis=(-2, -1))
+    eig = np.full(phi.shape[:2], np.nan, dtype=complex)
     rho = np.full(phi.shape[0], np.inf)
     if fin.any():
-        rho[fin] = np.abs(np.linalg.eigvals(phi[fin])).max(axis=-1)
-    return rho
+        eig[fin] = np.linalg.eigvals(phi[fin])
+        rho[fin] = np.abs(eig[fin]).max(axis=-1)
+    return eig, rho
+
+
+def _rho_of(phi):
+    """|rho|max of each (scaled) monodromy matrix; inf where it is not finite."""
+    return _spectrum(phi)[1]
 
 
 def _observed_order(d1, r1, d2, r2, p):
@@ -695,13 +703,14 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
 
         A coarse partner, never accepted, skips the step determinants (``logdet=False``)."""
         phi, ld = eng.monodromies(all_idx, n_per, logdet)
-        return phi, ld, _rho_of(phi)
+        eig, rho = _spectrum(phi)
+        return phi, ld, rho, eig
 
     if steps is not None:
         n1 = np.full(B, int(steps))
         n0 = np.full(B, int(steps) // 2)
-        phi0, _, rho0 = run(n0)
-        phi, ld, rho = run(n1)
+        phi0, _, rho0, _ = run(n0)
+        phi, ld, rho, eig = run(n1)
         r = n1 / n0
         est = np.abs(rho - rho0) / (r**p - 1.0)
         tol_out = None
@@ -718,8 +727,8 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         # coarse partner of the estimate is then an eighth of it (h rho <= 8 theta), else a half
         r0 = np.where(exact & (n1 >= 8 * _round_steps(2 * int(min_steps))), _STIFF_PARTNER, 2).astype(np.int64)
         n0 = n1 // r0
-        _, _, rho0 = run(n0, logdet=False)
-        phi, ld, rho = run(n1)
+        _, _, rho0, _ = run(n0, logdet=False)
+        phi, ld, rho, eig = run(n1)
         est = np.abs(rho - rho0) / ((n1 / n0) ** p - 1.0)
         d_prev = np.where(np.isfinite(rho0 - rho), rho0 - rho, np.nan)  # last difference, for the observed order
         r_prev = (n1 / n0).astype(float)
@@ -748,7 +757,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
                 rho[bsub], n1[bsub], d_prev[bsub] = _rho_of(eng.monodromies(bsub, half, False)[0]), half, np.nan
                 verified[bsub] = False  # a fresh pair: one difference only
             phi_a, ld_a = eng.monodromies(sub, n_new)
-            rho_a = _rho_of(phi_a)
+            eig_a, rho_a = _spectrum(phi_a)
             ratio = n_new / n1[sub]
             d = rho[sub] - rho_a
             # observed order from the last two differences where both stand above round-off
@@ -766,7 +775,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             stalled = (est_a > _tol_scale(tol, rho_a)) & ~(est_a < 0.5 * est[sub]) & (est_a <= 10 * floor) \
                 & np.isfinite(rho_a)
             rho0[sub] = rho[sub]
-            phi[sub], ld[sub], rho[sub], n1[sub] = phi_a, ld_a, rho_a, n_new
+            phi[sub], ld[sub], rho[sub], eig[sub], n1[sub] = phi_a, ld_a, rho_a, eig_a, n_new
             d_prev[sub], r_prev[sub], q[sub], est[sub] = d, ratio, qa, est_a
             done[sub[stalled]] = True
         # entries whose bound (not yet their exact spectral radius) exceeds the accepted count
@@ -778,12 +787,12 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
                 sub = cand[more]
                 n_new = np.minimum(_round_steps(need[more]), cap)
                 phi_a, ld_a = eng.monodromies(sub, n_new)
-                rho_a = _rho_of(phi_a)
+                eig_a, rho_a = _spectrum(phi_a)
                 ratio = n_new / n1[sub]
                 with np.errstate(invalid="ignore"):
                     est_a = np.abs(rho[sub] - rho_a) / (ratio ** q[sub] - 1.0)
                 rho0[sub] = rho[sub]
-                phi[sub], ld[sub], rho[sub], n1[sub] = phi_a, ld_a, rho_a, n_new
+                phi[sub], ld[sub], rho[sub], eig[sub], n1[sub] = phi_a, ld_a, rho_a, eig_a, n_new
                 est[sub] = np.where(np.isfinite(est_a), est_a, np.inf)
         tol_out = float(tol)
     fin = np.all(np.isfinite(phi), axis=(-2, -1))
@@ -792,7 +801,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         raise NumericalError(f"non-finite monodromy matrix for {eng.context or 'this system'} (batch entries "
                              f"{bad[:10].tolist()}); method={meth.name}, steps={np.unique(n1[bad]).tolist()}")
     phi = eng.unscale(phi)
-    mult = _eig_sorted(phi)
+    mult = _sorted_by_modulus(eig)  # the accepted matrices' eigenvalues (invariant under the scaling)
     tint = np.empty(B)
     tint[:] = eng.trace_integral(np.arange(B), int(np.clip(n1.max() // 4, 64, 1024)))  # one grid for the batch
     with np.errstate(over="ignore"):
