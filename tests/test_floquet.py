@@ -9,6 +9,7 @@ quadrature of tr P) and is limited by round-off in log det, i.e. ~1e-15 relative
 to |int tr P| (plus the conditioning of a step pair).
 """
 
+import os
 import warnings
 import numpy as np
 import pytest
@@ -670,3 +671,22 @@ def test_unstable_loop_relative_tolerance(tr_arm):
     assert res.converged[0]
     ref = solve_floquet(sys, steps=4 * int(res.steps_used[0]), method="magnus6")
     assert abs(res.rho_max[0] / ref.rho_max[0] - 1.0) < 1e-9
+
+
+def test_kernels_compile_into_the_cache_folder(tmp_path):
+    # a fresh process with an empty cache folder writes the size-2 copy of the kernel template there,
+    # compiles it and gets the exponential right; a second process loads it (same file, same result)
+    import subprocess
+    import sys
+
+    code = ("import numpy as np, scipy.linalg\n"
+            "from flexstudy.expm import expm_stack\n"
+            "a = np.array([[[0.3, -1.2], [2.0, -0.4]]])\n"
+            "print(abs(expm_stack(a)[0] - scipy.linalg.expm(a[0])).max())\n")
+    env = {**os.environ, "FLEXSTUDY_CACHE_DIR": str(tmp_path)}
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert out.returncode == 0, out.stderr
+        assert float(out.stdout) < 1e-14
+    files = list((tmp_path / "kernels").glob("flexstudy_kernels_m2_*.py"))
+    assert len(files) == 1 and "\nM = 2  #" in files[0].read_text()

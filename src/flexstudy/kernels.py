@@ -86,7 +86,11 @@ def kernels(m: int):
     digest = hashlib.sha256(src.encode()).hexdigest()[:16]
     name = f"flexstudy_kernels_m{m}_{digest}"
     folder = _folder()
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a read-only home: a temporary folder of the process (compiles every time)
+        _TMP.append(Path(tempfile.mkdtemp(prefix="flexstudy-kernels-")))
+        folder = _TMP[-1]
     path = folder / f"{name}.py"
     if not path.exists() or path.read_text() != src:
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
