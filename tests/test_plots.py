@@ -468,3 +468,12 @@ def test_fig_omega_sweep():
     assert "single_link" in fig.get_suptitle()
     with pytest.raises(ConfigError, match="uncontrolled"):
         plots.fig_omega_sweep(pd.DataFrame(rows[15:]), ["2pi"], {"2pi": 1.0}, {"2pi": 0.3})
+
+
+def test_parameter_units_from_the_arm_schema():
+    from flexstudy.validation import parameter_units
+
+    sl, tr = parameter_units("single_link"), parameter_units("tr_manipulator")
+    assert sl["payload_mass"] == "kg" and sl["hub_inertia"] == "kg m^2" and sl["youngs_modulus"] == "N/m^2"
+    assert tr["payload_mass"] == "kg" and tr["drag_1"] == "N s/m" and tr["disc_radius"] == "m"
+    assert parameter_units("no_such_kind") == {}

@@ -8,19 +8,36 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from importlib import resources
 
 import jsonschema
 
 from .errors import ConfigError
 
-__all__ = ["load_schema", "validate", "check_finite", "key_path"]
+__all__ = ["load_schema", "validate", "check_finite", "key_path", "parameter_units"]
 
 
 def load_schema(name: str) -> dict:
     """Load a schema shipped with the package (``arm``)."""
     text = resources.files("flexstudy").joinpath("schemas", f"{name}.schema.json").read_text()
     return json.loads(text)
+
+
+_UNIT_RE = re.compile(r",\s*([^,()]+?)\s*(?:\([^()]*\))?\.?\s*$")
+
+
+def parameter_units(kind: str) -> dict:
+    """``{parameter: unit}`` of an arm kind's ``parameters``, read from the arm schema's descriptions
+    (they end in ``", <unit>."``, e.g. ``"m_E, kg."``); parameters whose description names no unit
+    are left out."""
+    props = load_schema("arm").get("$defs", {}).get(kind, {}).get("properties", {})
+    out = {}
+    for name, spec in props.items():
+        m = _UNIT_RE.search(str(spec.get("description", "")))
+        if m:
+            out[name] = m.group(1)
+    return out
 
 
 def key_path(path) -> str:

@@ -10,6 +10,7 @@ from flexstudy.papers.reference import PAPERS
 from flexstudy.plots.labels import arm_labels
 from flexstudy.plots.registry import figure_kind
 from flexstudy.tables import TABLE_KINDS
+from flexstudy.validation import parameter_units
 
 # one BLAS / OpenMP thread per job, so `-j2` uses two cores
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):

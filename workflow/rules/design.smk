@@ -128,7 +128,8 @@ rule design_report:
         studies={s: {"gain_units": arm_labels(ARMS[s])["gain_units"], "gain_names": list(ARMS[s].gain_names),
                      "cases": _design_cases(s),
                      "schedule": fcfg.resolve_schedule(STUDIES[s]), "reference": STUDIES[s].get("reference"),
-                     "robust_cases": _robust_cases(s)} for s in STUDIES},
+                     "robust_cases": _robust_cases(s),
+                     "parameter_units": parameter_units(ARMS[s].kind)} for s in STUDIES},
     log:
         "logs/design_report.log",
     conda:

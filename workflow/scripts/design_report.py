@@ -34,7 +34,8 @@ for path in sm.output.figures:
                            title=f"{sid}: gains scheduled over Ω ({target} = {st['schedule']['target_value']:.6g}{unit})")
     elif kind == "robustness":
         fig = fig_robustness(samples[sid], summaries[sid], rho_d, sweeps[sid] if len(sweeps[sid]) else None,
-                             limits[sid] if len(limits[sid]) else None, title=f"{sid}: |ρ|max on arms with uncertain parameters")
+                             limits[sid] if len(limits[sid]) else None, title=f"{sid}: |ρ|max on arms with uncertain parameters",
+                             parameter_units=st["parameter_units"])
     else:
         fig = fig_fastest_decay(fastest[sid], schedules.get(sid), title=f"{sid}: the fastest decay each Ω allows")
     save(fig, path)

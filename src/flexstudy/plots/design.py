@@ -131,7 +131,8 @@ def _ecdf(ax, x, **kw):
 
 
 def fig_robustness(samples: dict, summary: pd.DataFrame, rho_d: dict, sweep: pd.DataFrame | None = None,
-                   limits: pd.DataFrame | None = None, title: str | None = None) -> Figure:
+                   limits: pd.DataFrame | None = None, title: str | None = None,
+                   parameter_units: dict | None = None) -> Figure:
     """Empirical CDF of :math:`|\\rho|_{\\max}` over the sampled arms, per case, and the parameter sweeps.
 
     Parameters
@@ -144,6 +145,8 @@ def fig_robustness(samples: dict, summary: pd.DataFrame, rho_d: dict, sweep: pd.
         ``{case: rho_d}``.
     sweep, limits : DataFrame, optional
         One-parameter sweeps (case, controller, parameter, value, rho_max) and their limits.
+    parameter_units : dict, optional
+        ``{parameter: unit}`` for the sweep axes (:func:`flexstudy.validation.parameter_units`).
     """
     cases = list(samples)
     sweep_cases = [] if sweep is None or not len(sweep) else list(dict.fromkeys(sweep["case"]))
@@ -182,7 +185,7 @@ def fig_robustness(samples: dict, summary: pd.DataFrame, rho_d: dict, sweep: pd.
                 for _, r in limits[limits["case"] == c].iterrows():
                     ax.axvline(r["nominal"], color="0.5", linewidth=0.8)
             ax.set_title(f"{c}: sweep of {par} (grey: nominal)", fontsize=8)
-            ax.set_xlabel(f"{par} (SI)")
+            ax.set_xlabel(f"{par} ({(parameter_units or {}).get(par, 'SI units')})")
             ax.set_ylabel(r"$|\rho|_{\max}$ (–)")
             ax.legend(fontsize=6)
         for ax in flat[n:]:
