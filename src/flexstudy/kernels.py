@@ -18,7 +18,8 @@ Specialised per matrix size
     code beside the copy; the first use of a size compiles it (about 10 s, once
     per machine and size, under a file lock so that concurrent jobs wait for one
     compilation), later processes load it (about 0.3 s with Numba's start-up).
-    With the disk cache off the copy goes to a temporary folder of the process.
+    With the disk cache off (``FLEXSTUDY_CACHE_DIR=off``) the copies go to a folder of the
+    system's temporary directory shared by the user's processes (see ``_folder``).
 
 Arithmetic
     IEEE double precision as written, except that a product and a sum may be
@@ -61,11 +62,14 @@ _TMP: list = []
 
 
 def _folder() -> Path:
+    """``<cache_dir>/kernels``; with the disk cache off (``FLEXSTUDY_CACHE_DIR=off``, which is meant for the
+    symbolic derivations) a folder shared by the processes of this user in the system's temporary
+    directory: Numba reuses machine code across processes only from disk, and compiling in every job
+    would cost ~10 s per matrix size each time."""
     base = cache_dir()
     if base is None:
-        if not _TMP:
-            _TMP.append(Path(tempfile.mkdtemp(prefix="flexstudy-kernels-")))
-        return _TMP[0]
+        uid = os.getuid() if hasattr(os, "getuid") else "user"
+        return Path(tempfile.gettempdir()) / f"flexstudy-kernels-{uid}"
     return base / "kernels"
 
 
