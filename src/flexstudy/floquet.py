@@ -414,13 +414,14 @@ class _Engine:
         return np.asarray(sub.P(t), dtype=float)
 
     def _pieces(self, t, tag=None):
-        """Scaled affine pieces at times ``t``, laid out for the kernels: (nt, K, m, m).
+        """Scaled affine pieces at times ``t`` (an array, or a callable giving it), laid out for the
+        kernels: (nt, K, m, m).
 
         With a ``tag`` they are cached across calls (the scaling depends on the system only);
         they are checked for non-finite values when computed.
         """
         def compute():
-            g = _scaled(np.asarray(self.aff.pieces(t), dtype=float), self.scale)
+            g = _scaled(np.asarray(self.aff.pieces(t() if callable(t) else t), dtype=float), self.scale)
             self._check(g, "state matrix P(t)")
             return g
 
@@ -478,14 +479,16 @@ class _Engine:
         return out, exact
 
     # -- the kernel ----------------------------------------------------------------------------
-    def _cached_pieces(self, key, tt):
+    def _cached_pieces(self, key, times):
+        """Scaled pieces of the grid ``key`` = (steps, t0, h, k0, k1); ``times()`` gives its node times
+        (called only where neither this call's nor the cross-call cache holds them)."""
         if self.aff is None:
             return None
         if key in self._piece_cache:
             return self._piece_cache[key]
         # across calls only the grids of moderate step counts are kept (a stiff count's pieces are big)
         tag = (self.method.name,) + key if key[0] <= _RAW_MAX_STEPS else None
-        pieces = self._pieces(tt, tag)
+        pieces = self._pieces(times, tag)
         if pieces.nbytes + self._piece_bytes <= _PIECE_CACHE_BYTES:
             self._piece_cache[key] = pieces
             self._piece_bytes += pieces.nbytes
@@ -502,13 +505,16 @@ class _Engine:
         nodes = meth.nodes
         nn = nodes.size
         mid = meth.kernel_id
-        tt = (t0 + h * (np.arange(k0, k1)[:, None] + nodes[None, :])).ravel()
+        def times():
+            return (t0 + h * (np.arange(k0, k1)[:, None] + nodes[None, :])).ravel()
+
         if self.aff is not None:
-            pieces = self._cached_pieces((steps, t0, h, k0, k1), tt)
+            pieces = self._cached_pieces((steps, t0, h, k0, k1), times)
             G = pieces.reshape(k1 - k0, nn, pieces.shape[1], m, m)
             coef = np.ascontiguousarray(self._coef[idx])
             _kernels.kernels(m).propagate(coef, G, _kernels.no_values(m), h, mid, k0, group, phi, ld, out, logdet)
         else:
+            tt = times()
             for c0 in range(0, len(idx), 256):
                 sel = idx[c0:c0 + 256]
                 V = self.nodes_P(sel, tt).reshape(len(sel), k1 - k0, nn, m, m)
