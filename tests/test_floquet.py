@@ -690,3 +690,39 @@ def test_kernels_compile_into_the_cache_folder(tmp_path):
         assert float(out.stdout) < 1e-14
     files = list((tmp_path / "kernels").glob("flexstudy_kernels_m2_*.py"))
     assert len(files) == 1 and "\nM = 2  #" in files[0].read_text()
+
+
+@pytest.mark.parametrize("m", [1, 3, 4, 6, 9])
+def test_written_out_product_is_the_templates_loop(m):
+    # the generated _mm of each size (what the kernels compile) equals a @ b to rounding, as plain
+    # Python arithmetic: a wrong index in the generator fails here for some size
+    from flexstudy.kernels import _mm_source
+
+    src = _mm_source(m).replace("@njit", "# @njit")
+    ns = {}
+    exec(src, ns)
+    rng = np.random.default_rng(m)
+    a, b = rng.standard_normal((2, m, m))
+    out = np.empty((m, m))
+    ns["_mm"](a, b, out)
+    assert np.abs(out - a @ b).max() <= 1e-14 * m
+    assert src.count("out[") == m * m
+
+
+def test_a_wrong_kernel_is_refused_before_use(monkeypatch):
+    # _self_check compares a loaded kernel with scipy: a kernel whose exponential is off (here the
+    # identity instead of exp) raises with the file named, instead of producing results
+    from flexstudy import kernels as K
+
+    mod = K.kernels(4)
+
+    class Broken:
+        def propagate(self, *args):
+            mod.propagate(*args)
+
+        def expm_many(self, a, out):
+            out[:] = np.eye(4)
+
+    with pytest.raises(RuntimeError, match="disagrees with scipy"):
+        K._self_check(Broken(), 4, "kernel.py")
+    K._self_check(mod, 4, "kernel.py")  # the real one passes

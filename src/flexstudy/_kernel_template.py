@@ -17,15 +17,20 @@ _S3 = math.sqrt(3.0)
 _S15 = math.sqrt(15.0)
 
 
+# <_mm> this definition is replaced in each generated copy by the same product written out for the
+# size (every element of b and of a row of a loaded before any store, so that LLVM's SLP vectorizer
+# packs the rows into SIMD registers; see flexstudy.kernels._mm_source): same operations, same order,
+# not inlined by Numba (LLVM inlines it)
 @njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _mm(a, b, out):
-    """out = a @ b (square, no aliasing)."""
+    """out = a @ b (square; out may alias neither a nor b)."""
     for i in range(M):
         for j in range(M):
             acc = a[i, 0] * b[0, j]
             for k in range(1, M):
                 acc += a[i, k] * b[k, j]
             out[i, j] = acc
+# </_mm>
 
 
 @njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
@@ -76,12 +81,17 @@ def _expm(a, out, w, logdet):
     # Al-Mohy & Higham (2009), thm 4.2: the Taylor remainder from degree 17 is bounded with
     # alpha = max(||A^4||^(1/4), ||A^5||^(1/5)) in place of ||A|| (here ||A^5|| <= ||A^4|| ||A||),
     # far smaller than ||A|| for the non-normal step exponents of the stiff loops
-    alpha = nu
-    if math.isfinite(n4):
-        alpha = min(nu, max(n4 ** 0.25, (n4 * nu) ** 0.2))
+    # s: the smallest s >= 0 with min(||A||, max(||A^4||^(1/4), (||A^4|| ||A||)^(1/5))) <= theta 2^s,
+    # by comparing powers of r = theta 2^s (no pow or log calls: they cost as much as a product)
     s = 0
-    if alpha > _THETA:
-        s = int(math.ceil(math.log2(alpha / _THETA)))
+    r = _THETA
+    fin4 = math.isfinite(n4)
+    while nu > r:
+        r4 = (r * r) * (r * r)
+        if fin4 and n4 <= r4 and n4 * nu <= r4 * r:
+            break
+        s += 1
+        r *= 2.0
     f = math.ldexp(1.0, -s)
     f2 = f * f
     f4 = f2 * f2
@@ -123,6 +133,7 @@ def _logabsdet(a, lu):
         for j in range(M):
             lu[i, j] = a[i, j]
     acc = 0.0
+    prod = 1.0  # product of the pivots' moduli, folded into acc before it could leave [1e-150, 1e150]
     for k in range(M):
         piv = k
         big = abs(lu[k, k])
@@ -137,14 +148,17 @@ def _logabsdet(a, lu):
                 t = lu[k, j]
                 lu[k, j] = lu[piv, j]
                 lu[piv, j] = t
-        acc += math.log(big)
+        if big > 1e150 or big < 1e-150 or prod > 1e150 or prod < 1e-150:
+            acc += math.log(prod)
+            prod = 1.0
+        prod *= big
         inv = 1.0 / lu[k, k]
         for i in range(k + 1, M):
             f = lu[i, k] * inv
             if f != 0.0:
                 for j in range(k + 1, M):
                     lu[i, j] -= f * lu[k, j]
-    return acc
+    return acc + math.log(prod)
 
 
 @njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
@@ -256,3 +270,37 @@ def expm_many(a, out):
     w = np.empty((6, M, M), dtype=a.dtype)
     for k in range(n):
         _expm(a[k], out[k], w, False)
+
+
+@njit(cache=True, nogil=True)
+def observed_order(d1, r1, d2, r2, p, out):
+    """Order q with ``d1/d2 = (r1^q - 1)/(1 - r2^-q)`` (the Richardson model of two successive
+    differences, step ratios r1 then r2) per entry, clipped to [1, p]; p where undetermined, 1 where
+    the differences change sign (not yet asymptotic).  Equal ratios: q = log(d1/d2)/log(r) in closed
+    form; otherwise bisection to 1e-3 (the model ratio grows with q)."""
+    for i in range(d1.shape[0]):
+        a1, a2 = d1[i], d2[i]
+        if not (math.isfinite(a1) and math.isfinite(a2) and a2 != 0.0):
+            out[i] = p
+            continue
+        target = abs(a1) / abs(a2)
+        if r1[i] == r2[i]:
+            est = p
+            if target > 0.0:
+                qc = math.log(target) / math.log(r1[i])
+                if math.isfinite(qc):
+                    est = qc
+        else:
+            a, b = r1[i], r2[i]
+            lo, hi = 0.25, p + 2.0
+            for _ in range(14):
+                mid = 0.5 * (lo + hi)
+                if (a ** mid - 1.0) / (1.0 - b ** (-mid)) < target:
+                    lo = mid
+                else:
+                    hi = mid
+            est = 0.5 * (lo + hi)
+        q = min(max(est, 1.0), p)
+        if (a1 > 0.0) != (a2 > 0.0) or a1 == 0.0:
+            q = 1.0
+        out[i] = q

@@ -55,6 +55,8 @@ def expm_stack(a: np.ndarray) -> np.ndarray:
     shape = a.shape
     m = shape[-1]
     flat = np.ascontiguousarray(a.reshape(-1, m, m), dtype=dtype)
+    if not flat.flags.writeable:  # the kernel's one signature per dtype (see flexstudy.kernels)
+        flat = flat.copy()
     out = np.empty_like(flat)
     if flat.shape[0]:
         kernels(m).expm_many(flat, out)

@@ -142,7 +142,7 @@ def _cached(aff, tag, compute):
         return hit[1]
     g = compute()
     if g.nbytes <= _RAW_LIMIT // 8:
-        g.setflags(write=False)
+        # kept writable: the kernels, their only readers, are compiled for writable arrays alone
         _RAW_CACHE[full] = (owner, g)
         total = sum(v[1].nbytes for v in _RAW_CACHE.values())
         while total > _RAW_LIMIT and len(_RAW_CACHE) > 1:
@@ -542,31 +542,38 @@ class _Engine:
                 self._propagate(idx, t0, steps, k0, min(steps, k0 + per), h, group, phi, ld, out, False)
         return out
 
-    def monodromies(self, idx, n_per, logdet: bool = True):
+    def monodromies(self, idx, n_per, logdet=True):
         """Scaled :math:`\\Phi(T)` and :math:`\\log|\\det\\Phi|` of entries ``idx``, entry ``i`` with ``n_per[i]`` steps.
 
         Entries of equal step count share the pieces of each block of steps; the
         compiled kernel (:mod:`flexstudy.kernels`) advances one entry at a time over
         a block (exponent, exponential, log-determinant of the step propagator by
-        LU, product).  A result does not depend on the other entries.
+        LU, product).  A result does not depend on the other entries.  ``logdet``
+        (a bool, or one per entry) asks for the step determinants; a group of equal
+        counts takes them if any of its entries asks (the others' are ignored).
         """
         m = self.m
         idx, n_per = np.asarray(idx), np.asarray(n_per, dtype=np.int64)
+        want = np.broadcast_to(np.asarray(logdet, dtype=bool), idx.shape)
         phi = np.empty((len(idx), m, m))
         ld = np.zeros(len(idx))
         phi[:] = np.eye(m)
-        dummy = np.empty((len(idx), 0, m, m))
-        for n in np.unique(n_per):
-            n = int(n)
-            pos = np.where(n_per == n)[0]
-            ent = idx[pos]
-            p, l = phi[pos], ld[pos]
-            h = self.period / n
-            per = self._block(n)
-            with np.errstate(over="ignore", invalid="ignore"):  # a coarse count may blow up: est = inf
+        counts = np.unique(n_per)
+        with np.errstate(over="ignore", invalid="ignore"):  # a coarse count may blow up: est = inf
+            for n in counts.tolist():
+                if counts.size == 1:
+                    pos, ent, p, l = slice(None), idx, phi, ld
+                else:
+                    pos = np.flatnonzero(n_per == n)
+                    ent, p, l = idx[pos], phi[pos], ld[pos]
+                h = self.period / n
+                per = self._block(n)
+                dummy = np.empty((len(ent), 0, m, m))
+                take = bool(want[pos].any())
                 for k0 in range(0, n, per):
-                    self._propagate(ent, 0.0, n, k0, min(n, k0 + per), h, 0, p, l, dummy[pos], logdet)
-            phi[pos], ld[pos] = p, l
+                    self._propagate(ent, 0.0, n, k0, min(n, k0 + per), h, 0, p, l, dummy, take)
+                if counts.size > 1:
+                    phi[pos], ld[pos] = p, l
         return phi, ld
 
     def unscale(self, a):
@@ -576,14 +583,20 @@ class _Engine:
     # -- trace integral ------------------------------------------------------------------------
     def trace_integral(self, idx, panels: int, t0: float = 0.0, t1: float | None = None):
         t1 = self.period if t1 is None else t1
-        u, w = _GAUSS8
-        h = (t1 - t0) / panels
-        tt = (t0 + h * np.arange(panels)[:, None] + 0.5 * h * (u[None, :] + 1.0)).ravel()
-        ww = np.tile(0.5 * h * w, panels)
+
+        def grid():
+            u, w = _GAUSS8
+            h = (t1 - t0) / panels
+            tt = (t0 + h * np.arange(panels)[:, None] + 0.5 * h * (u[None, :] + 1.0)).ravel()
+            return tt, np.tile(0.5 * h * w, panels)
+
         if self.aff is not None:
-            tr = _cached(self.aff, ("trace", panels, t0, t1),
-                         lambda: ww @ np.einsum("tkii->tk", np.asarray(self.aff.pieces(tt), dtype=float)))
-            return self.aff.coef[idx] @ tr
+            def integrals():  # of the pieces' traces (K,)
+                tt, ww = grid()
+                return ww @ np.einsum("tkii->tk", np.asarray(self.aff.pieces(tt), dtype=float))
+
+            return self.aff.coef[idx] @ _cached(self.aff, ("trace", panels, t0, t1), integrals)
+        tt, ww = grid()
         sub = self.system.subset(idx)
         return ww @ np.asarray(sub.trace(tt), dtype=float)
 
@@ -600,7 +613,10 @@ def _spectrum(phi):
     """Eigenvalues (b, m) and |rho|max (b,) of each (scaled) monodromy matrix; NaN eigenvalues and
     |rho|max = inf where it is not finite (a coarse count that blew up).  The scaling is an exact
     diagonal similarity: the eigenvalues are those of the unscaled matrix."""
-    fin = np.all(np.isfinite(phi), axis=(-2, -1))
+    fin = np.isfinite(phi).all(axis=(-2, -1))
+    if fin.all():
+        eig = np.linalg.eigvals(phi).astype(complex, copy=False)  # numpy: real if all are
+        return eig, np.abs(eig).max(axis=-1)
     eig = np.full(phi.shape[:2], np.nan, dtype=complex)
     rho = np.full(phi.shape[0], np.inf)
     if fin.any():
@@ -614,31 +630,15 @@ def _rho_of(phi):
     return _spectrum(phi)[1]
 
 
-def _observed_order(d1, r1, d2, r2, p):
-    """Order q with d1/d2 = (r1^q - 1)/(1 - r2^-q) (Richardson model), clipped to [1, p]; p where undetermined."""
-    q = np.full(d1.shape, float(p))
-    ok = np.isfinite(d1) & np.isfinite(d2) & (d2 != 0)
-    if not ok.any():
-        return q
-    ratio = np.where(ok, np.abs(d1) / np.where(ok, np.abs(d2), 1.0), np.inf)
-    same = np.sign(d1) == np.sign(d2)
-    r1, r2 = np.broadcast_to(r1, d1.shape).astype(float), np.broadcast_to(r2, d1.shape).astype(float)
-    eq = r1 == r2  # equal ratios: the model ratio is r^q, q in closed form
-    with np.errstate(divide="ignore", invalid="ignore"):
-        qc = np.log(np.where(ok, ratio, 1.0)) / np.log(np.where(eq, r1, 2.0))
-    est = np.where(np.isfinite(qc), qc, float(p))
-    for i in np.flatnonzero(ok & ~eq):  # bisection (q to 1e-3); the model ratio grows with q
-        a, b, target = float(r1[i]), float(r2[i]), float(ratio[i])
-        lo, hi = 0.25, float(p) + 2.0
-        for _ in range(14):
-            mid = 0.5 * (lo + hi)
-            if (a**mid - 1.0) / (1.0 - b ** (-mid)) < target:
-                lo = mid
-            else:
-                hi = mid
-        est[i] = 0.5 * (lo + hi)
-    q = np.where(ok, np.clip(est, 1.0, p), q)
-    return np.where(ok & ~same, 1.0, q)  # sign change: not (yet) asymptotic
+def _observed_order(d1, r1, d2, r2, p, m):
+    """Order q with d1/d2 = (r1^q - 1)/(1 - r2^-q) (Richardson model), clipped to [1, p]; p where
+    undetermined, 1 where the differences change sign (compiled: ``observed_order`` of the kernels)."""
+    d1 = np.array(d1, dtype=float)  # writable copies: the kernel's one signature
+    out = np.empty(d1.shape)
+    _kernels.kernels(m).observed_order(d1, np.array(np.broadcast_to(r1, d1.shape), dtype=float),
+                                       np.array(d2, dtype=float), np.array(np.broadcast_to(r2, d1.shape), dtype=float),
+                                       float(p), out)
+    return out
 
 
 def _tol_scale(tol: float, rho: np.ndarray) -> np.ndarray:
@@ -733,8 +733,12 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         # coarse partner of the estimate is then an eighth of it (h rho <= 8 theta), else a half
         r0 = np.where(exact & (n1 >= 8 * _round_steps(2 * int(min_steps))), _STIFF_PARTNER, 2).astype(np.int64)
         n0 = n1 // r0
-        _, _, rho0, _ = run(n0, logdet=False)
-        phi, ld, rho, eig = run(n1)
+        # the pair in one pass (the coarse partner, never accepted, without step determinants)
+        phi2, ld2 = eng.monodromies(np.concatenate([all_idx, all_idx]), np.concatenate([n0, n1]),
+                                    np.repeat([False, True], B))
+        eig2, rho2 = _spectrum(phi2)
+        rho0 = rho2[:B]
+        phi, ld, rho, eig = phi2[B:], ld2[B:], rho2[B:], eig2[B:]
         est = np.abs(rho - rho0) / ((n1 / n0) ** p - 1.0)
         d_prev = np.where(np.isfinite(rho0 - rho), rho0 - rho, np.nan)  # last difference, for the observed order
         r_prev = (n1 / n0).astype(float)
@@ -771,7 +775,7 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
             both = (np.abs(d) > floor) & (np.abs(d_prev[sub]) > floor)
             qa = q[sub].copy()
             if both.any():
-                qa[both] = _observed_order(d_prev[sub][both], r_prev[sub][both], d[both], ratio[both], p)
+                qa[both] = _observed_order(d_prev[sub][both], r_prev[sub][both], d[both], ratio[both], p, m)
             with np.errstate(invalid="ignore"):
                 est_a = np.abs(d) / (ratio**qa - 1.0)
             est_a = np.where(np.isfinite(est_a), est_a, np.inf)

@@ -12,9 +12,15 @@ Specialised per matrix size
     The source is ``_kernel_template.py`` with a module constant ``M``; for an
     ``m x m`` system :func:`kernels` writes a copy with ``M = m`` into the cache
     folder (:func:`flexstudy.cache.cache_dir`, ``kernels/``) and imports it, so
-    every loop has a constant trip count (unrolled and vectorised by LLVM: 2-3
-    times faster than the same loops over a run-time size), and the helpers are
-    inlined into the entry points (another 15-25 %).  Numba caches the machine
+    every loop has a constant trip count (unrolled by LLVM: 2-3 times faster
+    than the same loops over a run-time size), the matrix product is written out
+    for the size (``_mm_source``) and compiled with LLVM's SLP vectorizer on
+    (``_slp_vectorize``: the rows of a product in SIMD registers, 4 times the
+    scalar throughput of a 4 x 4 or 6 x 6 product; a function of its own, which
+    LLVM inlines: inlined in Numba's IR it would take the compilation from 10 s to
+    40 s per size), and the other helpers are inlined into the entry points
+    (another 15-25 %).  Each loaded kernel is checked
+    against numpy and scipy (``_self_check``, a millisecond).  Numba caches the machine
     code beside the copy; the first use of a size compiles it (about 10 s, once
     per machine and size, under a file lock so that concurrent jobs wait for one
     compilation), later processes load it (about 0.3 s with Numba's start-up).
@@ -37,6 +43,7 @@ The determinant of every step propagator
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.util
@@ -87,6 +94,7 @@ def kernels(m: int):
     if marker not in src:
         raise RuntimeError(f"{_TEMPLATE.name}: the line 'M = 0  # ...' is missing")
     src = src.replace(marker, f"\nM = {m}  #", 1)
+    src = _with_generated_mm(src, m) + "\n# compiled with LLVM's SLP vectorizer on (flexstudy.kernels._slp_vectorize)\n"
     digest = hashlib.sha256(src.encode()).hexdigest()[:16]
     name = f"flexstudy_kernels_m{m}_{digest}"
     folder = _folder()
@@ -109,9 +117,80 @@ def kernels(m: int):
         mod = importlib.util.module_from_spec(spec)
         sys.modules[name] = mod
         spec.loader.exec_module(mod)
-        _warm(mod, m)
+        with _slp_vectorize():
+            _warm(mod, m)
+        # every entry point has its one signature per argument types now: no compilation outside the
+        # vectorizer setting (a call with other types, e.g. a read-only array, is an error, not a
+        # second, differently compiled specialisation whose results could differ in the last bit)
+        for fn in (mod.propagate, mod.expm_many, mod.observed_order):
+            fn.disable_compile()
+    _self_check(mod, m, path)
     _LOADED[m] = mod
     return mod
+
+
+def _mm_source(m: int) -> str:
+    """``_mm`` for ``m x m`` written out: the loop of the template with every index a constant, the
+    elements of b and of each row of a loaded into locals before the row is stored (no store can
+    alias a later load, so the row's m products-and-sums become SIMD instructions)."""
+    lines = ['@njit(cache=True, fastmath={"contract"}, nogil=True)',
+             "def _mm(a, b, out):",
+             '    """out = a @ b (square; written out for this size by flexstudy.kernels)."""']
+    lines += [f"    b{k}_{j} = b[{k}, {j}]" for k in range(m) for j in range(m)]
+    for i in range(m):
+        lines += [f"    a{k} = a[{i}, {k}]" for k in range(m)]
+        # the template's order: acc = a_i0 b_0j, then acc += a_ik b_kj for k = 1 .. m-1
+        lines += [f"    r{j} = " + " + ".join(f"a{k} * b{k}_{j}" for k in range(m)) for j in range(m)]
+        lines += [f"    out[{i}, {j}] = r{j}" for j in range(m)]
+    return "\n".join(lines) + "\n"
+
+
+def _with_generated_mm(src: str, m: int) -> str:
+    start, end = src.find("# <_mm>"), src.find("# </_mm>")
+    if start < 0 or end < 0:
+        raise RuntimeError(f"{_TEMPLATE.name}: the '# <_mm>' ... '# </_mm>' block is missing")
+    return src[:start] + _mm_source(m) + src[end + len("# </_mm>\n"):]
+
+
+@contextlib.contextmanager
+def _slp_vectorize():
+    """LLVM's SLP vectorizer on while the kernels compile (Numba's default is off since its 0.57
+    because of miscompilations reported on other code; :func:`_self_check` tests every loaded
+    kernel against numpy and scipy, and the test suite against independent integrators)."""
+    from numba.core import config
+
+    old = config.SLP_VECTORIZE
+    config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        config.SLP_VECTORIZE = old
+
+
+def _self_check(mod, m: int, path) -> None:
+    """One Magnus-4 step of a random affine system and two exponentials, against numpy and scipy:
+    a kernel that was miscompiled fails here, before any result is computed with it."""
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(20261215)
+    G = rng.standard_normal((1, 2, 2, m, m))
+    coef = np.array([[1.0, 0.7]])
+    h = 0.3
+    A1, A2 = (coef[0, 0] * G[0, q, 0] + coef[0, 1] * G[0, q, 1] for q in range(2))
+    om = 0.5 * h * (A1 + A2) + (np.sqrt(3.0) * h * h / 12.0) * (A2 @ A1 - A1 @ A2)
+    phi, ld = np.tile(np.eye(m), (1, 1, 1)), np.zeros(1)
+    mod.propagate(coef, G, no_values(m), h, 4, 0, 0, phi, ld, np.empty((1, 0, m, m)), True)
+    a = rng.standard_normal((2, m, m)) * np.array([0.5, 6.0])[:, None, None]
+    e = np.empty_like(a)
+    mod.expm_many(a, e)
+    ref = [expm(om)] + [expm(x) for x in a]
+    got = [phi[0]] + list(e)
+    err = max(np.abs(g - r).max() / np.abs(r).max() for g, r in zip(got, ref))
+    err_ld = abs(ld[0] - np.trace(om)) / max(1.0, abs(np.trace(om)))
+    if not (err <= 1e-9 and err_ld <= 1e-9):  # rounding: ~1e-12 (norm 6); a miscompilation: O(1)
+        raise RuntimeError(f"the compiled kernel {path} for {m} x {m} matrices disagrees with scipy "
+                           f"(relative errors {err:.1e} and {err_ld:.1e}, expected <= 1e-9): delete the file "
+                           "and its __pycache__ to recompile it, and report the Numba/llvmlite versions")
 
 
 def _warm(mod, m: int) -> None:
@@ -120,6 +199,11 @@ def _warm(mod, m: int) -> None:
     ld = np.zeros(1)
     out = np.empty((1, 0, m, m))
     mod.propagate(np.ones((1, 1)), np.zeros((1, 2, 1, m, m)), no_values(m), 0.1, 4, 0, 0, phi, ld, out, True)
+    one = np.ones(1)
+    mod.observed_order(one, 2.0 * one, one, 2.0 * one, 4.0, np.empty(1))
+    for dtype in (float, complex):
+        a = np.zeros((1, m, m), dtype=dtype)
+        mod.expm_many(a, np.empty_like(a))
 
 
 @functools.lru_cache(maxsize=None)
