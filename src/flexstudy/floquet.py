@@ -352,9 +352,9 @@ def _balance(r: np.ndarray) -> np.ndarray:
 def _round_steps(n) -> np.ndarray:
     """Round up to the step grid c * 2^k, c in 8..15 (at most 12.5 % more; doubling stays on the grid)."""
     n = np.maximum(np.asarray(n, dtype=float), 8.0)
-    k = np.floor(np.log2(n)) - 3.0
-    c = np.ceil(n / 2.0**k - 1e-9)
-    return (c * 2.0**k).astype(np.int64)
+    _, e = np.frexp(n)  # n = f 2^e, f in [0.5, 1): floor(log2 n) = e - 1, exactly
+    k = e - 4
+    return (np.ceil(np.ldexp(n, -k) - 1e-9) * np.ldexp(1.0, k)).astype(np.int64)
 
 
 class _Engine:
@@ -603,7 +603,7 @@ class _Engine:
 
 def _sorted_by_modulus(mult):
     order = np.argsort(-np.abs(mult), axis=-1, kind="stable")
-    return np.take_along_axis(mult, order, axis=-1)
+    return mult[np.arange(mult.shape[0])[:, None], order]
 
 
 _GAUSS8 = np.polynomial.legendre.leggauss(8)
@@ -649,8 +649,7 @@ def _tol_scale(tol: float, rho: np.ndarray) -> np.ndarray:
     logarithm, a stability verdict only needs > 1), and an absolute bound would ask for
     millions of steps to resolve digits far below its own round-off.
     """
-    with np.errstate(invalid="ignore"):
-        return tol * np.maximum(1.0, np.where(np.isfinite(rho), np.abs(rho), 1.0))
+    return tol * np.maximum(1.0, np.where(np.isfinite(rho), np.abs(rho), 1.0))
 
 
 def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus4", theta: float = 12.0,
