@@ -726,3 +726,23 @@ def test_a_wrong_kernel_is_refused_before_use(monkeypatch):
     with pytest.raises(RuntimeError, match="disagrees with scipy"):
         K._self_check(Broken(), 4, "kernel.py")
     K._self_check(mod, 4, "kernel.py")  # the real one passes
+
+
+def test_observed_order_recovers_the_model_order():
+    # differences of a model error C N^-q: successive differences between counts N0 < N1 < N2 give
+    # back q (closed form for equal ratios, bisection otherwise), 1 on a sign change, p undetermined
+    from flexstudy.floquet import _observed_order
+
+    def diffs(q, n0, n1, n2, c=3.0):
+        e = [c * n ** -q for n in (n0, n1, n2)]
+        return e[0] - e[1], e[1] - e[2]
+
+    cases = [(4.0, 16, 32, 64), (4.0, 32, 256, 704), (2.5, 16, 32, 256), (1.3, 64, 128, 1024)]
+    d1 = np.array([diffs(*c)[0] for c in cases])
+    d2 = np.array([diffs(*c)[1] for c in cases])
+    r1 = np.array([c[2] / c[1] for c in cases])
+    r2 = np.array([c[3] / c[2] for c in cases])
+    q = _observed_order(d1, r1, d2, r2, 4, 4)
+    assert np.allclose(q, [c[0] for c in cases], atol=2e-3)
+    odd = _observed_order(np.array([1e-6, 1e-6, np.nan]), 2.0, np.array([-1e-7, 0.0, 1e-7]), 2.0, 4, 4)
+    assert odd.tolist() == [1.0, 4.0, 4.0]
