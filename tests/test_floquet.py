@@ -746,3 +746,21 @@ def test_observed_order_recovers_the_model_order():
     assert np.allclose(q, [c[0] for c in cases], atol=2e-3)
     odd = _observed_order(np.array([1e-6, 1e-6, np.nan]), 2.0, np.array([-1e-7, 0.0, 1e-7]), 2.0, 4, 4)
     assert odd.tolist() == [1.0, 4.0, 4.0]
+
+
+@pytest.mark.parametrize("m", [1, 4, 6, 9])
+def test_written_out_node_sums_are_the_templates_loop(m):
+    # the generated _assemble (P at the Gauss nodes of an affine system, sum_c coef[e, c] G[k, q, c])
+    # equals the sum by numpy for every node, entry and step
+    from flexstudy.kernels import _assemble_source
+
+    ns = {}
+    exec(_assemble_source(m).replace("@njit", "# @njit"), ns)
+    rng = np.random.default_rng(10 + m)
+    coef = rng.standard_normal((3, 4))
+    G = rng.standard_normal((5, 2, 4, m, m))
+    buf = np.empty((2, m, m))
+    for e in range(3):
+        for k in range(5):
+            ns["_assemble"](coef, G, e, k, buf)
+            assert np.abs(buf - np.einsum("c,qcij->qij", coef[e], G[k])).max() <= 1e-14

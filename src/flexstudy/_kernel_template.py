@@ -33,6 +33,24 @@ def _mm(a, b, out):
 # </_mm>
 
 
+# <_assemble> replaced in each generated copy by the same sums written out for the size (the M * M
+# partial sums in locals, stored once per node: SIMD like the product; flexstudy.kernels._assemble_source)
+@njit(cache=True, fastmath={"contract"}, nogil=True)
+def _assemble(coef, G, e, k, buf):
+    """buf[q] = sum_c coef[e, c] G[k, q, c] at every Gauss node q of step k (P of an affine system)."""
+    K = coef.shape[1]
+    for q in range(G.shape[1]):
+        for i in range(M):
+            for j in range(M):
+                buf[q, i, j] = coef[e, 0] * G[k, q, 0, i, j]
+        for c in range(1, K):
+            cc = coef[e, c]
+            for i in range(M):
+                for j in range(M):
+                    buf[q, i, j] += cc * G[k, q, c, i, j]
+# </_assemble>
+
+
 @njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
 def _comm_add(a, b, c, out, t1, t2):
     """out += c * (a @ b - b @ a)."""
@@ -247,15 +265,7 @@ def propagate(coef, G, V, h, method, k0, group, phi, ld, out, logdet):
         acc = 0.0
         for k in range(L):
             if affine:
-                for q in range(nn):
-                    for i in range(M):
-                        for j in range(M):
-                            buf[q, i, j] = coef[e, 0] * G[k, q, 0, i, j]
-                    for c in range(1, K):
-                        cc = coef[e, c]
-                        for i in range(M):
-                            for j in range(M):
-                                buf[q, i, j] += cc * G[k, q, c, i, j]
+                _assemble(coef, G, e, k, buf)
                 A = buf
             else:
                 A = V[e, k]

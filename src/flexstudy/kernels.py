@@ -13,8 +13,9 @@ Specialised per matrix size
     ``m x m`` system :func:`kernels` writes a copy with ``M = m`` into the cache
     folder (:func:`flexstudy.cache.cache_dir`, ``kernels/``) and imports it, so
     every loop has a constant trip count (unrolled by LLVM: 2-3 times faster
-    than the same loops over a run-time size), the matrix product is written out
-    for the size (``_mm_source``) and compiled with LLVM's SLP vectorizer on
+    than the same loops over a run-time size), the matrix product and the sums of
+    the affine pieces at the nodes are written out for the size (``_mm_source``,
+    ``_assemble_source``) and compiled with LLVM's SLP vectorizer on
     (``_slp_vectorize``: the rows of a product in SIMD registers, 4 times the
     scalar throughput of a 4 x 4 or 6 x 6 product; a function of its own, which
     LLVM inlines: inlined in Numba's IR it would take the compilation from 10 s to
@@ -94,7 +95,7 @@ def kernels(m: int):
     if marker not in src:
         raise RuntimeError(f"{_TEMPLATE.name}: the line 'M = 0  # ...' is missing")
     src = src.replace(marker, f"\nM = {m}  #", 1)
-    src = _with_generated_mm(src, m) + "\n# compiled with LLVM's SLP vectorizer on (flexstudy.kernels._slp_vectorize)\n"
+    src = _with_written_out_blocks(src, m) + "\n# compiled with LLVM's SLP vectorizer on (flexstudy.kernels._slp_vectorize)\n"
     digest = hashlib.sha256(src.encode()).hexdigest()[:16]
     name = f"flexstudy_kernels_m{m}_{digest}"
     folder = _folder()
@@ -145,11 +146,33 @@ def _mm_source(m: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _with_generated_mm(src: str, m: int) -> str:
-    start, end = src.find("# <_mm>"), src.find("# </_mm>")
+def _assemble_source(m: int) -> str:
+    """``_assemble`` for ``m x m`` written out: the template's sums over the pieces, their ``m * m``
+    partial sums kept in locals and stored once per node (no store between the loads of the pieces)."""
+    cells = [(i, j) for i in range(m) for j in range(m)]
+    lines = ['@njit(cache=True, fastmath={"contract"}, nogil=True)',
+             "def _assemble(coef, G, e, k, buf):",
+             '    """buf[q] = sum_c coef[e, c] G[k, q, c] (written out for this size by flexstudy.kernels)."""',
+             "    K = coef.shape[1]",
+             "    for q in range(G.shape[1]):",
+             "        cc = coef[e, 0]"]
+    lines += [f"        r{i}_{j} = cc * G[k, q, 0, {i}, {j}]" for i, j in cells]
+    lines += ["        for c in range(1, K):", "            cc = coef[e, c]"]
+    lines += [f"            r{i}_{j} += cc * G[k, q, c, {i}, {j}]" for i, j in cells]
+    lines += [f"        buf[q, {i}, {j}] = r{i}_{j}" for i, j in cells]
+    return "\n".join(lines) + "\n"
+
+
+def _replace_block(src: str, name: str, code: str) -> str:
+    start, end = src.find(f"# <{name}>"), src.find(f"# </{name}>")
     if start < 0 or end < 0:
-        raise RuntimeError(f"{_TEMPLATE.name}: the '# <_mm>' ... '# </_mm>' block is missing")
-    return src[:start] + _mm_source(m) + src[end + len("# </_mm>\n"):]
+        raise RuntimeError(f"{_TEMPLATE.name}: the '# <{name}>' ... '# </{name}>' block is missing")
+    return src[:start] + code + src[end + len(f"# </{name}>\n"):]
+
+
+def _with_written_out_blocks(src: str, m: int) -> str:
+    """The template with its ``_mm`` and ``_assemble`` blocks replaced by their written-out forms."""
+    return _replace_block(_replace_block(src, "_mm", _mm_source(m)), "_assemble", _assemble_source(m))
 
 
 @contextlib.contextmanager
