@@ -21,7 +21,7 @@ _S15 = math.sqrt(15.0)
 # size (every element of b and of a row of a loaded before any store, so that LLVM's SLP vectorizer
 # packs the rows into SIMD registers; see flexstudy.kernels._mm_source): same operations, same order,
 # not inlined by Numba (LLVM inlines it)
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, nogil=True)
 def _mm(a, b, out):
     """out = a @ b (square; out may alias neither a nor b)."""
     for i in range(M):
@@ -254,7 +254,6 @@ def propagate(coef, G, V, h, method, k0, group, phi, ld, out, logdet):
     ld : (b,) running sum of log|det| of the step propagators (when ``logdet``).
     """
     affine = coef.shape[0] > 0
-    K = coef.shape[1]
     b = phi.shape[0]
     L, nn = (G.shape[0], G.shape[1]) if affine else (V.shape[1], V.shape[2])
     work = np.empty((16, M, M))
