@@ -15,6 +15,10 @@ if "studies" not in config:
     configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
+# the report (`snakemake --report report.html`) opens on the reproduction at a glance (rule summary)
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/dynamics.smk"
 include: "workflow/rules/reports.smk"
@@ -29,3 +33,4 @@ rule all:
     input:
         all_targets(),
         design_targets(),
+        rules.summary.output,

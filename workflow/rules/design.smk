@@ -24,6 +24,15 @@ _design_tables = lambda: [  # noqa: E731
 ]
 _study_names = lambda: "(?:" + "|".join(sorted(STUDIES)) + ")"  # noqa: E731  (results/tables/ is not a study)
 _design_caption = lambda f: f"../report/design_{os.path.basename(f)[:-4]}.rst"  # noqa: E731
+_design_analysis = {"schedule": "gain schedule", "robustness": "robustness", "robustness_limits": "robustness limits",
+                    "fastest_decay": "fastest decay"}
+_design_labels = lambda f: {  # noqa: E731  (report labels of a design figure or table)
+    "analysis": _design_analysis[os.path.basename(f).rsplit(".", 1)[0]],
+    "study": (", ".join(_fastest_studies() if "fastest" in f else _robust_studies())
+              if f.startswith("results/tables/") else f.split("/")[1]),
+    "output": "table" if f.endswith(".html") else "figure",
+    "file": os.path.relpath(f, "results"),
+}
 design_targets = lambda: [  # noqa: E731
     *[f"results/{s}/schedule.parquet" for s in _schedule_studies()],
     *[f"results/{s}/robustness/{c}.parquet" for s in _robust_studies() for c in _robust_cases(s)],
@@ -115,13 +124,13 @@ rule design_report:
         fastest=[f"results/{s}/fastest_decay.parquet" for s in _fastest_studies()],
     output:
         figures=[
-            report(f, caption=_design_caption(f),
-                   category="Beyond the papers", subcategory="Deployable designs")
+            report(f, caption=_design_caption(f), category="Beyond the papers", subcategory="Deployable designs",
+                   labels=_design_labels(f))
             for f in _design_figures()
         ],
         tables=[
             report(f, caption="../report/design_table.rst", category="Beyond the papers",
-                   subcategory="Deployable designs") if f.endswith(".html") else f
+                   subcategory="Deployable designs", labels=_design_labels(f)) if f.endswith(".html") else f
             for f in _design_tables()
         ],
     params:

@@ -60,9 +60,17 @@ rule mode_convergence_table:
             caption="../report/mode_convergence.rst",
             category="Beyond the papers",
             subcategory="Mode convergence",
+            labels={"analysis": "mode convergence (table)", "study": ", ".join(FIDELITY_STUDIES),
+                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "file": "mode_convergence.md"},
         ),
-        figure=report("results/figures/mode_convergence.png", caption="../report/mode_convergence.rst", category="Beyond the papers",
-                      subcategory="fidelity"),
+        figure=report(
+            "results/figures/mode_convergence.png",
+            caption="../report/mode_convergence.rst",
+            category="Beyond the papers",
+            subcategory="Mode convergence",
+            labels={"analysis": "mode convergence (figure)", "study": ", ".join(FIDELITY_STUDIES),
+                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "file": "mode_convergence.png"},
+        ),
     log:
         "logs/tables/mode_convergence.log",
     conda:
@@ -82,6 +90,8 @@ rule fidelity_table:
             caption="../report/fidelity.rst",
             category="Beyond the papers",
             subcategory="Model fidelity",
+            labels={"analysis": "model fidelity (reference: best model level)", "study": ", ".join(FIDELITY_STUDIES),
+                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "file": "fidelity.md"},
         ),
     params:
         cases=[list(pair) for pair in FIDELITY_CASES],
@@ -105,6 +115,8 @@ rule fidelity_hifi_table:
             caption="../report/fidelity.rst",
             category="Beyond the papers",
             subcategory="Model fidelity",
+            labels={"analysis": "model fidelity (reference: Exudyn high-fidelity model)", "study": ", ".join(FIDELITY_STUDIES),
+                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "file": "fidelity_hifi.md"},
         ),
     params:
         cases=[list(pair) for pair in FIDELITY_CASES],

@@ -66,7 +66,12 @@ for _sid in [s for s in STUDIES if map_figure_outputs(s)]:
                     caption="../report/omega_sweep.rst" if f.endswith("omega_sweep.png") else "../report/stability.rst",
                     category="Beyond the papers",
                     subcategory="Omega sweeps" if f.endswith("omega_sweep.png") else "Stability maps",
-                    labels={"study": _sid, "figure": os.path.basename(f)[:-4]},
+                    labels={
+                        "analysis": "omega sweep" if f.endswith("omega_sweep.png") else "stability map",
+                        "study": _sid,
+                        "case": "" if f.endswith("omega_sweep.png") else os.path.basename(f)[len("stability_"):-4],
+                        "file": os.path.relpath(f, "results"),
+                    },
                 )
                 for f in map_figure_outputs(_sid)
             ],

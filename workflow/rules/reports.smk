@@ -1,4 +1,23 @@
-# Paper tables and figures, built from the stage tables only (no ODE is integrated here).
+# Paper tables and figures, built from the stage tables only (no ODE is integrated here), and the
+# reproduction at a glance (results/summary.md) built from the tables.
+# Report entries: one category per study (subcategories Tables and Figures), labelled by the paper item
+# each reproduces (flexstudy.summary.paper_item: "Table VI", "Fig. 3", else the kind), its case(s) and caption.
+# Only lambdas here: plain functions beside rules trigger the linter's "Mixed rules and functions".
+from flexstudy.summary import paper_item
+
+# the case label of a table: its `case`, else the cases it reads (kinds reading gains or Floquet tables)
+_table_case = lambda sid, spec: (  # noqa: E731
+    spec["case"] if "case" in spec
+    else ", ".join(spec.get("cases", STUDIES[sid]["cases"]))
+    if {"gains", "floquet"} & set(TABLE_KINDS[spec["kind"]].inputs) else ""
+)
+_item_labels = lambda sid, name, spec, case, ext: {  # noqa: E731
+    "reproduces": paper_item(name, spec),
+    "case": case,
+    "study": sid,
+    "caption": spec.get("caption", name),
+    "file": f"{name}.{ext}",
+}
 
 
 # One table job per study builds every configured table of the study (one process: the stage tables
@@ -16,9 +35,9 @@ for _sid in TABLE_STUDIES:
                 report(
                     f"results/tables/{name}.html",
                     caption="../report/table.rst",
-                    category="Tables",
-                    subcategory=_sid,
-                    labels={"table": name, "caption": spec.get("caption", name)},
+                    category=_sid,
+                    subcategory="Tables",
+                    labels=_item_labels(_sid, name, spec, _table_case(_sid, spec), "html"),
                 )
                 for name, spec in STUDIES[_sid]["tables"].items()
             ],
@@ -46,9 +65,9 @@ for _sid in FIGURE_STUDIES:
                 report(
                     f"results/figures/{name}.png",
                     caption="../report/figure.rst",
-                    category="Figures",
-                    subcategory=_sid,
-                    labels={"figure": name, "caption": spec.get("caption", name)},
+                    category=_sid,
+                    subcategory="Figures",
+                    labels=_item_labels(_sid, name, spec, ", ".join(spec["cases"]), "png"),
                 )
                 for name, spec in STUDIES[_sid]["figures"].items()
             ],
@@ -63,3 +82,31 @@ for _sid in FIGURE_STUDIES:
             "../envs/flexstudy.yaml"
         script:
             "../scripts/figures.py"
+
+
+# The reproduction at a glance: every configured paper table, ours beside the printed values
+# (flexstudy.summary); the report's landing page (workflow/report/workflow.rst) includes summary.rst.
+_SUMMARY_TABLES = [(sid, name) for sid in TABLE_STUDIES for name in STUDIES[sid]["tables"]]
+
+
+rule summary:
+    input:
+        tables=[f"results/tables/{name}.parquet" for _, name in _SUMMARY_TABLES],
+    output:
+        markdown="results/summary.md",
+        rst="results/summary.rst",
+        html=report(
+            "results/summary.html",
+            caption="../report/summary.rst",
+            category="Summary",
+            labels={"reproduces": "reproduction at a glance", "study": ", ".join(TABLE_STUDIES) or "none",
+                    "file": "summary.html"},
+        ),
+    params:
+        tables=[{**STUDIES[sid]["tables"][name], "name": name, "study": sid} for sid, name in _SUMMARY_TABLES],
+    log:
+        "logs/summary.log",
+    conda:
+        "../envs/flexstudy.yaml"
+    script:
+        "../scripts/summary.py"

@@ -42,6 +42,8 @@ rule verification:
             caption="../report/verification.rst",
             category="Beyond the papers",
             subcategory="Nonlinear check",
+            labels={"analysis": "nonlinear check", "study": ", ".join(VERIFICATION_STUDIES),
+                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in VERIFICATION_CASES), "file": "verification.md"},
         ),
     params:
         studies=VERIFICATION_STUDIES,
