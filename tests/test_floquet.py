@@ -673,9 +673,10 @@ def test_unstable_loop_relative_tolerance(tr_arm):
     assert abs(res.rho_max[0] / ref.rho_max[0] - 1.0) < 1e-9
 
 
-def test_kernels_compile_into_the_cache_folder(tmp_path):
-    # a fresh process with an empty cache folder writes the size-2 copy of the kernel template there,
-    # compiles it and gets the exponential right; a second process loads it (same file, same result)
+def test_kernels_compile_into_the_cache_folder_and_say_so(tmp_path):
+    # a fresh process with an empty cache folder writes the generic copy of the kernel template there
+    # (size 2 is not specialised), compiles it, says so on stderr, and gets the exponential right; a
+    # second process loads it (same file, same result, no compile message)
     import subprocess
     import sys
 
@@ -684,12 +685,85 @@ def test_kernels_compile_into_the_cache_folder(tmp_path):
             "a = np.array([[[0.3, -1.2], [2.0, -0.4]]])\n"
             "print(abs(expm_stack(a)[0] - scipy.linalg.expm(a[0])).max())\n")
     env = {**os.environ, "FLEXSTUDY_CACHE_DIR": str(tmp_path)}
+    env.pop("FLEXSTUDY_SPECIALISE", None)
+    said = []
     for _ in range(2):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
         assert out.returncode == 0, out.stderr
         assert float(out.stdout) < 1e-14
-    files = list((tmp_path / "kernels").glob("flexstudy_kernels_m2_*.py"))
-    assert len(files) == 1 and "\nM = 2  #" in files[0].read_text()
+        said.append("compiling the Floquet kernel for systems of any size, once per machine" in out.stderr)
+    assert said == [True, False]
+    files = list((tmp_path / "kernels").glob("flexstudy_kernels_generic_*.py"))
+    assert len(files) == 1 and "\nM = " not in files[0].read_text().split("def _mm")[0]
+
+
+def test_generic_source_reads_the_size_in_every_function_that_uses_it():
+    # the generic copy assigns M from the arguments in each function of the template that uses M, and
+    # nowhere else defines it (a function added to the template without an entry in _SIZE_OF fails)
+    import ast
+
+    from flexstudy import kernels as K
+
+    tree = ast.parse(K._generic_source())
+    assert not any(isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "M" for t in n.targets)
+                   for n in tree.body)
+    for fn in (n for n in tree.body if isinstance(n, ast.FunctionDef)):
+        uses = any(isinstance(n, ast.Name) and n.id == "M" for n in ast.walk(fn))
+        assigns = any(isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "M" for t in n.targets)
+                      for n in fn.body)
+        assert uses == assigns, fn.name
+
+
+def _kernel_outputs(mod, m, seed):
+    # every path of the entry points: affine and by values, Magnus 4 and 6, whole product and groups,
+    # real and complex exponentials
+    from flexstudy.kernels import NO_COEF, no_values
+
+    rng = np.random.default_rng(seed)
+    L, b = 24, 3
+    G = rng.standard_normal((L, 3, 3, m, m)) * 0.4
+    coef = rng.standard_normal((b, 3))
+    res = []
+    for method, nn in ((4, 2), (6, 3)):
+        Gm = np.ascontiguousarray(G[:, :nn])
+        V = np.ascontiguousarray(np.einsum("ec,kqcij->ekqij", coef, Gm))
+        for group in (0, 8):
+            for args in ((coef, Gm, no_values(m)), (NO_COEF, no_values(m), V)):
+                phi, ld = np.tile(np.eye(m), (b, 1, 1)), np.zeros(b)
+                out = np.zeros((b, L // 8 if group else 0, m, m))
+                mod.propagate(*args, 0.05, method, 0, group, phi, ld, out, True)
+                res += [phi, ld, out]
+    a = rng.standard_normal((4, m, m)) * np.array([0.1, 1.0, 5.0, 40.0])[:, None, None]
+    for x in (a, a + 1j * rng.standard_normal(a.shape)):
+        e = np.empty_like(x)
+        mod.expm_many(x, e)
+        res.append(e)
+    return res
+
+
+@pytest.mark.parametrize("m", sorted(__import__("flexstudy.kernels", fromlist=["SPECIALISED"]).SPECIALISED))
+def test_specialised_and_generic_kernels_are_bit_identical(m):
+    # the set of specialised sizes trades compilation time for speed only: a specialised kernel and
+    # the generic one give the same bits on every path (no FMA contraction, same operation order)
+    from flexstudy import kernels as K
+
+    spec = K.kernels(m)
+    gen = K._load(K._generic_source(), "flexstudy_kernels_generic", "systems of any size")
+    assert spec is not gen
+    for x, y in zip(_kernel_outputs(spec, m, m), _kernel_outputs(gen, m, m)):
+        assert np.array_equal(x, y)
+
+
+def test_specialise_setting_is_validated(monkeypatch):
+    from flexstudy import kernels as K
+
+    monkeypatch.setenv(K.SPECIALISE_ENV, "4, 12")
+    assert K.specialised_sizes() == {4, 12}
+    monkeypatch.setenv(K.SPECIALISE_ENV, "none")
+    assert K.specialised_sizes() == frozenset()
+    monkeypatch.setenv(K.SPECIALISE_ENV, "four")
+    with pytest.raises(ValueError, match="FLEXSTUDY_SPECIALISE.*'four'"):
+        K.specialised_sizes()
 
 
 @pytest.mark.parametrize("m", [1, 3, 4, 6, 9])
@@ -698,8 +772,10 @@ def test_written_out_product_is_the_templates_loop(m):
     # Python arithmetic: a wrong index in the generator fails here for some size
     from flexstudy.kernels import _mm_source
 
+    from flexstudy._fma import fma
+
     src = _mm_source(m).replace("@njit", "# @njit")
-    ns = {}
+    ns = {"fma": fma}
     exec(src, ns)
     rng = np.random.default_rng(m)
     a, b = rng.standard_normal((2, m, m))
@@ -754,7 +830,9 @@ def test_written_out_node_sums_are_the_templates_loop(m):
     # equals the sum by numpy for every node, entry and step
     from flexstudy.kernels import _assemble_source
 
-    ns = {}
+    from flexstudy._fma import fma
+
+    ns = {"fma": fma}
     exec(_assemble_source(m).replace("@njit", "# @njit"), ns)
     rng = np.random.default_rng(10 + m)
     coef = rng.standard_normal((3, 4))

@@ -20,8 +20,11 @@ SMOKE = ROOT / "tests" / "data" / "smoke.yaml"
 SMOKE_SINGLE = ROOT / "tests" / "data" / "smoke_single.yaml"  # the single-link study of SMOKE alone
 
 
-def _env():
-    return dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+def _env(cache=None):
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    if cache is not None:  # every on-disk cache of the run (kernels, derivations) in that folder
+        env.update(FLEXSTUDY_CACHE_DIR=str(cache), XDG_CACHE_HOME=str(cache))
+    return env
 
 
 def _snakemake_cmd(workdir, configfile=SMOKE, *extra):
@@ -30,9 +33,9 @@ def _snakemake_cmd(workdir, configfile=SMOKE, *extra):
     return [exe, "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--configfile", str(configfile), *extra]
 
 
-def _run(workdir, *extra, configfile=SMOKE, timeout=600):
+def _run(workdir, *extra, configfile=SMOKE, timeout=600, cache=None):
     proc = subprocess.run(_snakemake_cmd(workdir, configfile, *extra), capture_output=True, text=True,
-                          timeout=timeout, env=_env())
+                          timeout=timeout, env=_env(cache))
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return proc.stdout + proc.stderr
 
@@ -63,9 +66,18 @@ def _digests(workdir):
 
 
 @pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
+def smoke_cache(tmp_path_factory):
+    """The cache folder of the smoke runs: empty when the first one (``smoke_run``) starts."""
+    return tmp_path_factory.mktemp("smoke_cache")
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory, smoke_cache):
+    """The smoke workflow at -j2 from empty caches, as on a fresh machine (its jobs compile the kernels)."""
     work = tmp_path_factory.mktemp("smoke_j2")
-    _run(work, "-j2")
+    assert not any(smoke_cache.iterdir())
+    out = _run(work, "-j2", cache=smoke_cache)
+    assert "compiling the Floquet kernel for" in out  # the first run says why it waits
     return work
 
 
@@ -177,8 +189,19 @@ def test_noop_rerun(smoke_run):
     assert "Nothing to be done" in out
 
 
-def test_j1_and_j2_are_byte_identical(smoke_run, tmp_path):
-    _run(tmp_path, "-j1")
+def test_empty_and_warm_caches_give_the_same_bytes(smoke_run, smoke_cache, tmp_path):
+    # --forceall with the caches the first run filled (every job loads the kernels instead of
+    # compiling them) rewrites every Parquet file with the same bytes
+    work = tmp_path / "warm"
+    shutil.copytree(smoke_run, work, symlinks=True)
+    out = _run(work, "-j2", "--forceall", cache=smoke_cache)
+    assert "compiling the Floquet kernel" not in out
+    assert _digests(work) == _digests(smoke_run)
+    assert len(_digests(smoke_run)) > 20
+
+
+def test_j1_and_j2_are_byte_identical(smoke_run, smoke_cache, tmp_path):
+    _run(tmp_path, "-j1", cache=smoke_cache)
     assert _digests(tmp_path) == _digests(smoke_run)
     figs = sorted((tmp_path / "results" / "figures").glob("*.png"))
     for f in figs:
@@ -197,14 +220,14 @@ def _incomplete_markers(workdir):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["sigint", "sigkill"])
-def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, tmp_path, sig):
+def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache, tmp_path, sig):
     """Interrupt while jobs run; then exactly the README's commands finish with identical results.
 
     README: after Ctrl-C `snakemake -j2`; after a SIGKILL `snakemake --unlock`, then `snakemake -j2`
     (the workflow profile profiles/default supplies rerun-incomplete).
     """
     proc = subprocess.Popen(_snakemake_cmd(tmp_path, SMOKE_SINGLE, "-j2"), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env=_env(), start_new_session=True)
+                            stderr=subprocess.DEVNULL, env=_env(smoke_cache), start_new_session=True)
     deadline = time.time() + 120
     # wait until results exist and a job is running (its outputs are marked incomplete), then interrupt the group
     while time.time() < deadline:
@@ -222,13 +245,13 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, tmp_path, s
         except Exception:  # a truncated file must not exist under a final name
             pytest.fail(f"truncated parquet left behind: {p}")
     if sig == signal.SIGKILL:
-        _run(tmp_path, "--unlock", configfile=SMOKE_SINGLE)
-    _run(tmp_path, "-j2", configfile=SMOKE_SINGLE)
+        _run(tmp_path, "--unlock", configfile=SMOKE_SINGLE, cache=smoke_cache)
+    _run(tmp_path, "-j2", configfile=SMOKE_SINGLE, cache=smoke_cache)
     # verification.parquet aggregates every study of the config, so it differs for the single-link subset
     ours = {k: v for k, v in _digests(tmp_path).items() if k != "tables/verification.parquet"}
     ref = _digests(smoke_run)
     assert ours and all(ref[k] == v for k, v in ours.items()), sorted(k for k, v in ours.items() if ref.get(k) != v)
-    assert "Nothing to be done" in _run(tmp_path, "-j2", configfile=SMOKE_SINGLE)
+    assert "Nothing to be done" in _run(tmp_path, "-j2", configfile=SMOKE_SINGLE, cache=smoke_cache)
 
 
 def test_workflow_profile_sets_the_documented_defaults():
@@ -278,3 +301,43 @@ def test_hifi_target_is_its_own_dag(tmp_path):
     (tmp_path / "results" / "single_link" / "hifi").mkdir(parents=True)
     (tmp_path / "results" / "single_link" / "hifi" / "2pi.parquet").write_bytes(b"")
     assert _job_counts(_run(tmp_path, "-n")) == default
+
+
+def test_summary_is_generated_from_the_tables(smoke_run):
+    """results/summary.md is flexstudy.summary of the configured tables, byte for byte; rows of tables
+    without printed values (T-R Table 2 has no 9pi column) are left out."""
+    from flexstudy.io import read_parquet
+    from flexstudy.summary import summary_rows, to_markdown
+
+    studies = yaml.safe_load(SMOKE.read_text())["studies"]
+    tables = [(name, {**spec, "study": sid}, read_parquet(smoke_run / "results" / "tables" / f"{name}.parquet"))
+              for sid, st in studies.items() for name, spec in st.get("tables", {}).items()]
+    text = (smoke_run / "results" / "summary.md").read_text(encoding="utf-8")
+    assert text == to_markdown(summary_rows(tables))
+    items = [ln.split(" | ")[0] for ln in text.splitlines()[4:] if ln.startswith("| ")]
+    assert {i.split(":")[0][2:] for i in items} == {
+        "single_link smoke_sl_modal", "single_link smoke_sl_first", "single_link smoke_sl_levels",
+        "single_link smoke_sl_snr", "single_link smoke_sl_gains", "tr_manipulator smoke_tr_gains"}
+    for name in ("summary.rst", "summary.html"):
+        assert (smoke_run / "results" / name).is_file()
+
+
+def test_report_opens_on_the_summary_and_labels_every_entry(smoke_run, tmp_path):
+    import json
+    import re
+
+    report = tmp_path / "report.html"
+    _run(smoke_run, "--report", str(report))
+    html = report.read_text(encoding="utf-8")
+    desc = json.loads(re.search(r"var workflow_desc = (.*?);\n", html).group(1))
+    assert "flexstudy reproduces two papers" in desc and "Reproduction at a glance" in desc
+    assert "smoke_sl_first: |ρ|max of the 9 trials" in desc
+    assert "system-message" not in desc  # docutils renders its errors into the page
+    results = json.loads(re.search(r"var results = (\{.*?\});\n", html).group(1))
+    assert "results/summary.html" in results and "results/figures/smoke_sl_periodic.png" in results
+    for path, entry in results.items():
+        labels = entry["labels"] or {}
+        assert "study" in labels and ({"reproduces", "analysis"} & set(labels)), (path, labels)
+    categories = json.loads(re.search(r"var categories = (\{.*?\});\n", html).group(1))
+    assert set(categories["single_link"]) == {"Tables", "Figures"}
+    assert results["results/tables/smoke_sl_first.html"]["labels"]["case"] == "2pi"

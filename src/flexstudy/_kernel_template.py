@@ -9,6 +9,8 @@ import math
 import numpy as np
 from numba import njit
 
+from flexstudy._fma import fma
+
 M = 0  # matrix size: replaced in each generated copy
 
 _THETA = 0.75
@@ -21,21 +23,21 @@ _S15 = math.sqrt(15.0)
 # size (every element of b and of a row of a loaded before any store, so that LLVM's SLP vectorizer
 # packs the rows into SIMD registers; see flexstudy.kernels._mm_source): same operations, same order,
 # not inlined by Numba (LLVM inlines it)
-@njit(cache=True, fastmath={"contract"}, nogil=True)
+@njit(cache=True, nogil=True)
 def _mm(a, b, out):
     """out = a @ b (square; out may alias neither a nor b)."""
     for i in range(M):
         for j in range(M):
             acc = a[i, 0] * b[0, j]
             for k in range(1, M):
-                acc += a[i, k] * b[k, j]
+                acc = fma(a[i, k], b[k, j], acc)
             out[i, j] = acc
 # </_mm>
 
 
 # <_assemble> replaced in each generated copy by the same sums written out for the size (the M * M
 # partial sums in locals, stored once per node: SIMD like the product; flexstudy.kernels._assemble_source)
-@njit(cache=True, fastmath={"contract"}, nogil=True)
+@njit(cache=True, nogil=True)
 def _assemble(coef, G, e, k, buf):
     """buf[q] = sum_c coef[e, c] G[k, q, c] at every Gauss node q of step k (P of an affine system)."""
     K = coef.shape[1]
@@ -47,11 +49,11 @@ def _assemble(coef, G, e, k, buf):
             cc = coef[e, c]
             for i in range(M):
                 for j in range(M):
-                    buf[q, i, j] += cc * G[k, q, c, i, j]
+                    buf[q, i, j] = fma(cc, G[k, q, c, i, j], buf[q, i, j])
 # </_assemble>
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _comm_add(a, b, c, out, t1, t2):
     """out += c * (a @ b - b @ a)."""
     _mm(a, b, t1)
@@ -61,7 +63,7 @@ def _comm_add(a, b, c, out, t1, t2):
             out[i, j] += c * (t1[i, j] - t2[i, j])
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _fro(a):
     """Frobenius norm (real or complex)."""
     acc = 0.0
@@ -72,7 +74,7 @@ def _fro(a):
     return math.sqrt(acc)
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _expm(a, out, w, logdet):
     """out = exp(a); w scratch of shape (6, M, M) (same dtype as a).
 
@@ -144,7 +146,7 @@ def _expm(a, out, w, logdet):
     return ld
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _logabsdet(a, lu):
     """log|det a| by LU with partial pivoting (a is not modified); -inf if singular."""
     for i in range(M):
@@ -179,7 +181,7 @@ def _logabsdet(a, lu):
     return acc + math.log(prod)
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _exponent(A, h, method, om, t1, t2, t3):
     """Magnus step exponent from the node values A (nn, M, M) into om."""
     if method == 4:
@@ -215,7 +217,7 @@ def _exponent(A, h, method, om, t1, t2, t3):
         _comm_add(x, y, 1.0 / 240.0, om, t1, t2)
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _advance(A, h, method, phi, group_out, k, group, work, logdet):
     """One step: E = exp(Omega(A)), phi <- E phi (reset every ``group`` steps when group > 0); returns log|det E|."""
     om, E, t1, t2 = work[0], work[1], work[2], work[3]
@@ -237,7 +239,7 @@ def _advance(A, h, method, phi, group_out, k, group, work, logdet):
     return ld
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True)
+@njit(cache=True, nogil=True)
 def propagate(coef, G, V, h, method, k0, group, phi, ld, out, logdet):
     """Advance batch entries over a block of L steps (the one entry point of the engine).
 
@@ -272,7 +274,7 @@ def propagate(coef, G, V, h, method, k0, group, phi, ld, out, logdet):
         ld[e] += acc
 
 
-@njit(cache=True, fastmath={"contract"}, nogil=True)
+@njit(cache=True, nogil=True)
 def expm_many(a, out):
     """out[k] = exp(a[k]) for a stack (n, M, M), real or complex."""
     n = a.shape[0]

@@ -8,31 +8,34 @@ For the 4 x 4 to 16 x 16 matrices of the arms here numpy's per-call overhead
 dominates a vectorized formulation; these kernels do the same arithmetic in one
 compiled loop per entry.
 
-Specialised per matrix size
-    The source is ``_kernel_template.py`` with a module constant ``M``; for an
-    ``m x m`` system :func:`kernels` writes a copy with ``M = m`` into the cache
-    folder (:func:`flexstudy.cache.cache_dir`, ``kernels/``) and imports it, so
-    every loop has a constant trip count (unrolled by LLVM: 2-3 times faster
-    than the same loops over a run-time size), the matrix product and the sums of
-    the affine pieces at the nodes are written out for the size (``_mm_source``,
-    ``_assemble_source``) and compiled with LLVM's SLP vectorizer on
-    (``_slp_vectorize``: the rows of a product in SIMD registers, 4 times the
-    scalar throughput of a 4 x 4 or 6 x 6 product; a function of its own, which
-    LLVM inlines: inlined in Numba's IR it would take the compilation from 10 s to
-    40 s per size), and the other helpers are inlined into the entry points
-    (another 15-25 %).  Each loaded kernel is checked
-    against numpy and scipy (``_self_check``, a millisecond).  Numba caches the machine
-    code beside the copy; the first use of a size compiles it (about 10 s, once
-    per machine and size, under a file lock so that concurrent jobs wait for one
-    compilation), later processes load it (about 0.3 s with Numba's start-up).
+Specialised sizes and the generic kernel
+    The source is ``_kernel_template.py``.  For a size in :data:`SPECIALISED` (the
+    closed loops of the papers' arms, where the designs, maps and robustness batches
+    spend the run's time) :func:`kernels` writes a copy with the module constant
+    ``M = m`` into the cache folder (:func:`flexstudy.cache.cache_dir`, ``kernels/``):
+    every loop has a constant trip count (unrolled by LLVM), the matrix product and
+    the sums of the affine pieces at the nodes are written out for the size
+    (``_mm_source``, ``_assemble_source``) and compiled with LLVM's SLP vectorizer on
+    (``_slp_vectorize``: the rows of a product in SIMD registers), and the other
+    helpers are inlined into the entry points.  Every other size uses one generic
+    copy that reads the size from its arguments (``_generic_source``): one
+    compilation for all sizes, slower per step (``benchmarks/kernel_sizes.py``
+    measures both).  Numba caches the machine code beside each copy; the first use
+    on a machine compiles it, under a file lock so that concurrent jobs wait for one
+    compilation, and says so in the job's log; later processes load it.  Each loaded
+    kernel is checked against numpy and scipy (``_self_check``, a millisecond).
     With the disk cache off (``FLEXSTUDY_CACHE_DIR=off``) the copies go to a folder of the
     system's temporary directory shared by the user's processes (see ``_folder``).
 
 Arithmetic
-    IEEE double precision as written, except that a product and a sum may be
-    fused into one FMA instruction (``fastmath={"contract"}``: one rounding
-    instead of two, ~10 % faster); no reassociation.  The machine code is the
-    host's, so results are bit-identical between runs on one machine.
+    IEEE double precision as written: no fused multiply-add contraction, no
+    reassociation.  The results are therefore a function of the source and the
+    inputs alone: the specialised and the generic kernels give bit-identical
+    results, and so do a process that compiles a kernel and one that loads it from
+    the cache.  (With FMA contraction allowed, where LLVM fuses was seen to differ
+    between code compiled in-process and the same code loaded from Numba's cache:
+    last-bit differences, 2e-14 N m in a hub torque.)  Bit-identity holds between
+    runs on one machine; other CPUs and libm versions may round differently.
 The exponential (one implementation, also behind :func:`flexstudy.expm.expm_stack`)
     Degree-16 Taylor polynomial by Paterson-Stockmeyer after exact scaling by a
     power of two to a Frobenius norm at most 0.75 (truncation error below unit
@@ -48,9 +51,12 @@ import contextlib
 import functools
 import hashlib
 import importlib.util
+import logging
 import os
+import re
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 try:
@@ -81,23 +87,107 @@ def _folder() -> Path:
     return base / "kernels"
 
 
+#: Matrix sizes with a kernel specialised (written out, unrolled) for the size: the closed loops of the
+#: two papers' arms (4 states: single-link, N = 1; 6: T-R), where the designs, maps and robustness
+#: batches spend the run's time.  Every other size uses the generic kernel (one compilation for all
+#: sizes).  The two compute bit-identical results (same operations in the same order, no fused or
+#: reassociated arithmetic; ``tests/test_floquet.py`` checks it), so this set trades only speed for
+#: compilation time, never results.  ``$FLEXSTUDY_SPECIALISE`` (comma-separated sizes, or ``none``)
+#: replaces it, e.g. for a chain arm of 12 states run over many designs.
+SPECIALISED = (4, 6)
+SPECIALISE_ENV = "FLEXSTUDY_SPECIALISE"
+
+#: The functions of the template that use the size ``M``, and where the generic copy reads it from.
+_SIZE_OF = {
+    "_mm": "a.shape[0]",
+    "_assemble": "buf.shape[1]",
+    "_comm_add": "a.shape[0]",
+    "_fro": "a.shape[0]",
+    "_expm": "a.shape[0]",
+    "_logabsdet": "a.shape[0]",
+    "_exponent": "om.shape[0]",
+    "_advance": "phi.shape[0]",
+    "propagate": "phi.shape[1]",
+    "expm_many": "a.shape[1]",
+}
+
+_log = logging.getLogger(__name__)
+
+
+def specialised_sizes() -> frozenset:
+    """The sizes compiled with a kernel of their own (:data:`SPECIALISED`, or ``$FLEXSTUDY_SPECIALISE``)."""
+    env = os.environ.get(SPECIALISE_ENV)
+    if env is None:
+        return frozenset(SPECIALISED)
+    if env.strip().lower() in ("", "none", "off", "0"):
+        return frozenset()
+    try:
+        sizes = frozenset(int(x) for x in env.replace(" ", "").split(",") if x)
+    except ValueError:
+        raise ValueError(f"${SPECIALISE_ENV}: expected comma-separated matrix sizes (e.g. 4,6) or 'none'; "
+                         f"got {env!r}") from None
+    if any(m < 1 for m in sizes):
+        raise ValueError(f"${SPECIALISE_ENV}: matrix sizes must be >= 1; got {env!r}")
+    return sizes
+
+
 def kernels(m: int):
     """The compiled kernel module for ``m x m`` matrices (``propagate``, the engine's entry point,
-    compiled on loading; ``expm_many``, on first use; see ``_kernel_template.py``)."""
+    ``expm_many`` and ``observed_order``; see ``_kernel_template.py``): the one specialised for ``m``
+    when ``m`` is in :func:`specialised_sizes`, else the generic one (the same results)."""
     m = int(m)
     mod = _LOADED.get(m)
     if mod is not None:
         return mod
     if m < 1:
         raise ValueError(f"matrix size must be >= 1; got {m}")
+    if m in specialised_sizes():
+        src, name, what = _specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems"
+    else:
+        src, name, what = _generic_source(), "flexstudy_kernels_generic", "systems of any size"
+    mod = _load(src, name, what)
+    _self_check(mod, m, mod.__file__)
+    _LOADED[m] = mod
+    return mod
+
+
+def _specialised_source(m: int) -> str:
     src = _TEMPLATE.read_text()
     marker = "\nM = 0  #"
     if marker not in src:
         raise RuntimeError(f"{_TEMPLATE.name}: the line 'M = 0  # ...' is missing")
     src = src.replace(marker, f"\nM = {m}  #", 1)
-    src = _with_written_out_blocks(src, m) + "\n# compiled with LLVM's SLP vectorizer on (flexstudy.kernels._slp_vectorize)\n"
+    return _with_written_out_blocks(src, m) + _SLP_NOTE
+
+
+def _generic_source() -> str:
+    """The template with the size read from the arguments in every function (``M = a.shape[0]`` after
+    the docstring; the module constant removed): one compilation serves every size, loops with a
+    run-time trip count."""
+    src = _TEMPLATE.read_text()
+    marker = "\nM = 0  #"
+    if marker not in src:
+        raise RuntimeError(f"{_TEMPLATE.name}: the line 'M = 0  # ...' is missing")
+    src = src.replace(marker, "\n_GENERIC = True  # the size M is read from the arguments in each function; was", 1)
+    for fn, expr in _SIZE_OF.items():
+        pat = re.compile(r"(\ndef " + fn + r"\([^)]*\):\n    \"\"\".*?\"\"\"\n)", re.DOTALL)
+        src, n = pat.subn(lambda mt: mt.group(1) + f"    M = {expr}\n", src, count=1)
+        if n != 1:
+            raise RuntimeError(f"{_TEMPLATE.name}: function {fn} with a docstring not found (generic kernel)")
+    return src + _SLP_NOTE
+
+
+_SLP_NOTE = "\n# compiled with LLVM's SLP vectorizer on (flexstudy.kernels._slp_vectorize)\n"
+
+
+def _load(src: str, stem: str, what: str):
+    """Write the module source into the cache folder and import it; Numba compiles its entry points
+    on the first use on a machine (under a file lock: concurrent jobs wait for one compilation, then
+    load it) and loads the machine code from its cache beside the file afterwards.  The job's log says
+    when it compiles.
+    """
     digest = hashlib.sha256(src.encode()).hexdigest()[:16]
-    name = f"flexstudy_kernels_m{m}_{digest}"
+    name = f"{stem}_{digest}"
     folder = _folder()
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -110,38 +200,58 @@ def kernels(m: int):
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         os.replace(tmp, path)  # atomic: concurrent jobs see the whole file or none
-    # one process compiles a size (or loads it from Numba's cache), concurrent ones wait and then load
+    compiled = folder / f"{name}.compiled"
     with open(folder / f"{name}.lock", "w") as lock:
         if fcntl is not None:
             fcntl.flock(lock, fcntl.LOCK_EX)
+        first = not compiled.exists()
+        if first:
+            msg = f"flexstudy: compiling the Floquet kernel for {what}, once per machine (later runs load it)"
+            _say(msg)
+        t0 = time.perf_counter()
         spec = importlib.util.spec_from_file_location(name, path)
         mod = importlib.util.module_from_spec(spec)
         sys.modules[name] = mod
         spec.loader.exec_module(mod)
         with _slp_vectorize():
-            _warm(mod, m)
+            _warm(mod)
         # every entry point has its one signature per argument types now: no compilation outside the
         # vectorizer setting (a call with other types, e.g. a read-only array, is an error, not a
-        # second, differently compiled specialisation whose results could differ in the last bit)
+        # second specialisation)
         for fn in (mod.propagate, mod.expm_many, mod.observed_order):
             fn.disable_compile()
-    _self_check(mod, m, path)
-    _LOADED[m] = mod
+        if first:
+            seconds = time.perf_counter() - t0
+            _say(f"flexstudy: compiled the Floquet kernel for {what} in {seconds:.1f} s")
+            compiled.write_text(f"compiled in {seconds:.1f} s\n")
     return mod
+
+
+def _say(msg: str) -> None:
+    """To the job's log (the ``flexstudy`` logger, where a workflow script set it up) and to stderr."""
+    if _log.hasHandlers():
+        _log.warning(msg)
+    sys.stderr.write(msg + "\n")
+    sys.stderr.flush()
 
 
 def _mm_source(m: int) -> str:
     """``_mm`` for ``m x m`` written out: the loop of the template with every index a constant, the
     elements of b and of each row of a loaded into locals before the row is stored (no store can
     alias a later load, so the row's m products-and-sums become SIMD instructions)."""
-    lines = ['@njit(cache=True, fastmath={"contract"}, nogil=True)',
+    lines = ['@njit(cache=True, nogil=True)',
              "def _mm(a, b, out):",
              '    """out = a @ b (square; written out for this size by flexstudy.kernels)."""']
     lines += [f"    b{k}_{j} = b[{k}, {j}]" for k in range(m) for j in range(m)]
     for i in range(m):
         lines += [f"    a{k} = a[{i}, {k}]" for k in range(m)]
-        # the template's order: acc = a_i0 b_0j, then acc += a_ik b_kj for k = 1 .. m-1
-        lines += [f"    r{j} = " + " + ".join(f"a{k} * b{k}_{j}" for k in range(m)) for j in range(m)]
+        # the template's order and fusion:
+        # acc = a_i0 b_0j, then acc = fma(a_ik, b_kj, acc) for k = 1 .. m-1
+        for j in range(m):
+            expr = f"a0 * b0_{j}"
+            for kk in range(1, m):
+                expr = f"fma(a{kk}, b{kk}_{j}, {expr})"
+            lines.append(f"    r{j} = {expr}")
         lines += [f"    out[{i}, {j}] = r{j}" for j in range(m)]
     return "\n".join(lines) + "\n"
 
@@ -150,7 +260,7 @@ def _assemble_source(m: int) -> str:
     """``_assemble`` for ``m x m`` written out: the template's sums over the pieces, their ``m * m``
     partial sums kept in locals and stored once per node (no store between the loads of the pieces)."""
     cells = [(i, j) for i in range(m) for j in range(m)]
-    lines = ['@njit(cache=True, fastmath={"contract"}, nogil=True)',
+    lines = ['@njit(cache=True, nogil=True)',
              "def _assemble(coef, G, e, k, buf):",
              '    """buf[q] = sum_c coef[e, c] G[k, q, c] (written out for this size by flexstudy.kernels)."""',
              "    K = coef.shape[1]",
@@ -158,7 +268,7 @@ def _assemble_source(m: int) -> str:
              "        cc = coef[e, 0]"]
     lines += [f"        r{i}_{j} = cc * G[k, q, 0, {i}, {j}]" for i, j in cells]
     lines += ["        for c in range(1, K):", "            cc = coef[e, c]"]
-    lines += [f"            r{i}_{j} += cc * G[k, q, c, {i}, {j}]" for i, j in cells]
+    lines += [f"            r{i}_{j} = fma(cc, G[k, q, c, {i}, {j}], r{i}_{j})" for i, j in cells]
     lines += [f"        buf[q, {i}, {j}] = r{i}_{j}" for i, j in cells]
     return "\n".join(lines) + "\n"
 
@@ -216,8 +326,10 @@ def _self_check(mod, m: int, path) -> None:
                            "and its __pycache__ to recompile it, and report the Numba/llvmlite versions")
 
 
-def _warm(mod, m: int) -> None:
-    """Compile (or load) the entry point for the argument types the engine passes."""
+def _warm(mod) -> None:
+    """Compile (or load) the entry points for the argument types the engine passes (the types do not
+    depend on the size: 2 x 2 arrays serve the generic kernel too)."""
+    m = mod.M if hasattr(mod, "M") else 2
     phi = np.tile(np.eye(m), (1, 1, 1))
     ld = np.zeros(1)
     out = np.empty((1, 0, m, m))
