@@ -349,12 +349,13 @@ def _gains_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
         ours += df[g].astype(float).tolist()
         paper += pg.tolist()
     n_printed = int(np.isfinite(np.asarray(paper, dtype=float)).sum()) if paper else 0
-    if n_printed:
-        row = _compare(f"{label}: designed gains ({n_printed} printed)", keys, ours, paper, list_max=0)
-        rel = np.abs(np.asarray(ours) / np.asarray(paper) - 1.0)
-        rel = rel[np.isfinite(rel)]
-        rows.append(SummaryRow(row.item, row.ours, row.paper,
-                               row.deviation + f"; median |rel. dev.| {_pct(float(np.median(rel)), False)}"))
+    if not n_printed:  # not a paper's table: nothing to compare with
+        return []
+    row = _compare(f"{label}: designed gains ({n_printed} printed)", keys, ours, paper, list_max=0)
+    rel = np.abs(np.asarray(ours) / np.asarray(paper) - 1.0)
+    rel = rel[np.isfinite(rel)]
+    rows.append(SummaryRow(row.item, row.ours, row.paper,
+                           row.deviation + f"; median |rel. dev.| {_pct(float(np.median(rel)), False)}"))
     rho_d = _col(df, "rho_d")
     if rho_d is not None and "rho_max" in df.columns:
         rho = df["rho_max"].to_numpy(dtype=float)

@@ -70,6 +70,7 @@ for _sid in [s for s in STUDIES if map_figure_outputs(s)]:
                         "analysis": "omega sweep" if f.endswith("omega_sweep.png") else "stability map",
                         "study": _sid,
                         "case": "" if f.endswith("omega_sweep.png") else os.path.basename(f)[len("stability_"):-4],
+                        "output": "figure",
                         "file": os.path.relpath(f, "results"),
                     },
                 )

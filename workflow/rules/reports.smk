@@ -99,6 +99,7 @@ rule summary:
             "results/summary.html",
             caption="../report/summary.rst",
             category="Summary",
+            subcategory="Reproduction at a glance",
             labels={"reproduces": "reproduction at a glance", "study": ", ".join(TABLE_STUDIES) or "none",
                     "file": "summary.html"},
         ),

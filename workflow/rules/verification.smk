@@ -43,7 +43,8 @@ rule verification:
             category="Beyond the papers",
             subcategory="Nonlinear check",
             labels={"analysis": "nonlinear check", "study": ", ".join(VERIFICATION_STUDIES),
-                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in VERIFICATION_CASES), "file": "verification.md"},
+                    "case": ", ".join(f"{sid}/{cid}" for sid, cid in VERIFICATION_CASES), "output": "table",
+                    "file": "verification.md"},
         ),
     params:
         studies=VERIFICATION_STUDIES,
