@@ -60,18 +60,18 @@ def main(argv=None):
     ref = reference_seconds()
     print(f"reference workload: {ref:.3f} s (CPU, best of 3)")
     t0 = time.perf_counter()
-    gen = K._load(K._generic_source(), "flexstudy_kernels_generic", "systems of any size")
+    gen = K._generic()
     c_gen = time.perf_counter() - t0
     print(f"generic kernel: first load {c_gen:.1f} s ({c_gen / ref:.1f} x reference)")
     print("size  specialised us  generic us  contract us  generic/spec  contract/spec  identical  "
           "compile spec s (x ref)  compile contract s")
     for m in args.sizes:
         t0 = time.perf_counter()
-        spec = K._load(K._specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems")
+        spec = K._load(K._specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems", K._warm_propagate)
         c_spec = time.perf_counter() - t0
         src = K._specialised_source(m).replace("@njit(cache=True, nogil=True", '@njit(cache=True, fastmath={"contract"}, nogil=True')
         t0 = time.perf_counter()
-        con = K._load(src, f"flexstudy_kernels_contract_m{m}", f"{m} x {m} systems (contract)")
+        con = K._load(src, f"flexstudy_kernels_contract_m{m}", f"{m} x {m} systems (contract)", K._warm_propagate)
         c_con = time.perf_counter() - t0
         rng = np.random.default_rng(m)
         b, L = args.batch, args.steps

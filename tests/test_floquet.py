@@ -748,8 +748,8 @@ def test_specialised_and_generic_kernels_are_bit_identical(m):
     from flexstudy import kernels as K
 
     spec = K.kernels(m)
-    gen = K._load(K._generic_source(), "flexstudy_kernels_generic", "systems of any size")
-    assert spec is not gen
+    gen = K._generic()
+    assert spec.propagate is not gen.propagate
     for x, y in zip(_kernel_outputs(spec, m, m), _kernel_outputs(gen, m, m)):
         assert np.array_equal(x, y)
 

@@ -131,24 +131,68 @@ def specialised_sizes() -> frozenset:
     return sizes
 
 
-def kernels(m: int):
-    """The compiled kernel module for ``m x m`` matrices (``propagate``, the engine's entry point,
-    ``expm_many`` and ``observed_order``; see ``_kernel_template.py``): the one specialised for ``m``
-    when ``m`` is in :func:`specialised_sizes`, else the generic one (the same results)."""
+class KernelSet:
+    """The kernels for one matrix size: ``propagate`` (the engine's entry point: from the module
+    specialised for the size, or the generic one), ``observed_order`` and ``expm_many`` (the generic
+    module's: they cost little run time and would double each size's compilation)."""
+
+    def __init__(self, propagate, generic, m: int, path):
+        self.propagate = propagate
+        self.observed_order = generic.observed_order
+        self._generic = generic
+        self.m = m
+        self.path = path
+
+    def expm_many(self, a, out):
+        """out[k] = exp(a[k]) for a stack (n, m, m), real or complex (the complex exponential is
+        compiled on its first use)."""
+        if a.dtype.kind == "c" and not self._generic.expm_many.signatures[1:]:
+            _compile_complex(self._generic)
+        self._generic.expm_many(a, out)
+
+
+def kernels(m: int) -> KernelSet:
+    """The compiled kernels for ``m x m`` matrices (see :class:`KernelSet` and ``_kernel_template.py``):
+    ``propagate`` specialised for ``m`` when ``m`` is in :func:`specialised_sizes`, else the generic
+    one (the same results)."""
     m = int(m)
-    mod = _LOADED.get(m)
-    if mod is not None:
-        return mod
+    ks = _LOADED.get(m)
+    if ks is not None:
+        return ks
     if m < 1:
         raise ValueError(f"matrix size must be >= 1; got {m}")
+    gen = _generic()
     if m in specialised_sizes():
-        src, name, what = _specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems"
+        mod = _load(_specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems", _warm_propagate)
     else:
-        src, name, what = _generic_source(), "flexstudy_kernels_generic", "systems of any size"
-    mod = _load(src, name, what)
-    _self_check(mod, m, mod.__file__)
-    _LOADED[m] = mod
-    return mod
+        mod = gen
+    ks = KernelSet(mod.propagate, gen, m, mod.__file__)
+    _self_check(ks, m, mod.__file__)
+    _LOADED[m] = ks
+    return ks
+
+
+_GENERIC: list = []
+
+
+def _generic():
+    """The generic kernel module (loaded once per process)."""
+    if not _GENERIC:
+        _GENERIC.append(_load(_generic_source(), "flexstudy_kernels_generic", "systems of any size", _warm))
+    return _GENERIC[0]
+
+
+def _compile_complex(mod) -> None:
+    """The complex signature of the generic ``expm_many`` (only :func:`flexstudy.expm.expm_stack` of a
+    complex stack needs it), compiled under the module's lock and the vectorizer setting."""
+    folder = Path(mod.__file__).parent
+    with open(folder / f"{mod.__name__}.lock", "w") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        if not mod.expm_many.signatures[1:]:
+            a = np.zeros((1, 2, 2), dtype=complex)
+            with _slp_vectorize():
+                mod.expm_many(a, np.empty_like(a))
 
 
 def _specialised_source(m: int) -> str:
@@ -180,7 +224,7 @@ def _generic_source() -> str:
 _SLP_NOTE = "\n# compiled with LLVM's SLP vectorizer on (flexstudy.kernels._slp_vectorize)\n"
 
 
-def _load(src: str, stem: str, what: str):
+def _load(src: str, stem: str, what: str, warm):
     """Write the module source into the cache folder and import it; Numba compiles its entry points
     on the first use on a machine (under a file lock: concurrent jobs wait for one compilation, then
     load it) and loads the machine code from its cache beside the file afterwards.  The job's log says
@@ -214,12 +258,12 @@ def _load(src: str, stem: str, what: str):
         sys.modules[name] = mod
         spec.loader.exec_module(mod)
         with _slp_vectorize():
-            _warm(mod)
-        # every entry point has its one signature per argument types now: no compilation outside the
-        # vectorizer setting (a call with other types, e.g. a read-only array, is an error, not a
-        # second specialisation)
-        for fn in (mod.propagate, mod.expm_many, mod.observed_order):
-            fn.disable_compile()
+            warm(mod)
+        # the engine's entry points have their one signature now: no compilation outside the
+        # vectorizer setting (a call with other types, e.g. a read-only array, is an error)
+        mod.propagate.disable_compile()
+        if warm is _warm:
+            mod.observed_order.disable_compile()
         if first:
             seconds = time.perf_counter() - t0
             _say(f"flexstudy: compiled the Floquet kernel for {what} in {seconds:.1f} s")
@@ -326,19 +370,23 @@ def _self_check(mod, m: int, path) -> None:
                            "and its __pycache__ to recompile it, and report the Numba/llvmlite versions")
 
 
-def _warm(mod) -> None:
-    """Compile (or load) the entry points for the argument types the engine passes (the types do not
-    depend on the size: 2 x 2 arrays serve the generic kernel too)."""
+def _warm_propagate(mod) -> None:
+    """Compile (or load) ``propagate`` for the argument types the engine passes (the types do not
+    depend on the size: 2 x 2 arrays serve the generic kernel)."""
     m = mod.M if hasattr(mod, "M") else 2
     phi = np.tile(np.eye(m), (1, 1, 1))
     ld = np.zeros(1)
     out = np.empty((1, 0, m, m))
     mod.propagate(np.ones((1, 1)), np.zeros((1, 2, 1, m, m)), no_values(m), 0.1, 4, 0, 0, phi, ld, out, True)
+
+
+def _warm(mod) -> None:
+    """Every entry point of the generic module (``expm_many`` for real stacks; complex on first use)."""
+    _warm_propagate(mod)
     one = np.ones(1)
     mod.observed_order(one, 2.0 * one, one, 2.0 * one, 4.0, np.empty(1))
-    for dtype in (float, complex):
-        a = np.zeros((1, m, m), dtype=dtype)
-        mod.expm_many(a, np.empty_like(a))
+    a = np.zeros((1, 2, 2))
+    mod.expm_many(a, np.empty_like(a))
 
 
 @functools.lru_cache(maxsize=None)
