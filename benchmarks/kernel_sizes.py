@@ -67,11 +67,11 @@ def main(argv=None):
           "compile spec s (x ref)  compile contract s")
     for m in args.sizes:
         t0 = time.perf_counter()
-        spec = K._load(K._specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems", K._warm_propagate)
+        spec = K._load(K._specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems", K._warm_engine)
         c_spec = time.perf_counter() - t0
         src = K._specialised_source(m).replace("@njit(cache=True, nogil=True", '@njit(cache=True, fastmath={"contract"}, nogil=True')
         t0 = time.perf_counter()
-        con = K._load(src, f"flexstudy_kernels_contract_m{m}", f"{m} x {m} systems (contract)", K._warm_propagate)
+        con = K._load(src, f"flexstudy_kernels_contract_m{m}", f"{m} x {m} systems (contract)", K._warm_engine)
         c_con = time.perf_counter() - t0
         rng = np.random.default_rng(m)
         b, L = args.batch, args.steps

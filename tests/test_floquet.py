@@ -786,18 +786,18 @@ def test_written_out_product_is_the_templates_loop(m):
 
 
 def test_a_wrong_kernel_is_refused_before_use(monkeypatch):
-    # _self_check compares a loaded kernel with scipy: a kernel whose exponential is off (here the
-    # identity instead of exp) raises with the file named, instead of producing results
+    # _self_check compares a loaded kernel with scipy: a kernel whose step exponential is off (here the
+    # product left at the identity for the large step) raises with the file named, instead of
+    # producing results
     from flexstudy import kernels as K
 
     mod = K.kernels(4)
 
     class Broken:
-        def propagate(self, *args):
-            mod.propagate(*args)
-
-        def expm_many(self, a, out):
-            out[:] = np.eye(4)
+        def propagate(self, coef, G, V, h, *rest):
+            mod.propagate(coef, G, V, h, *rest)
+            if h > 1.0:
+                rest[3][:] = np.eye(4)
 
     with pytest.raises(RuntimeError, match="disagrees with scipy"):
         K._self_check(Broken(), 4, "kernel.py")

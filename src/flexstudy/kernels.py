@@ -132,41 +132,41 @@ def specialised_sizes() -> frozenset:
 
 
 class KernelSet:
-    """The kernels for one matrix size: ``propagate`` (the engine's entry point: from the module
-    specialised for the size, or the generic one), ``observed_order`` and ``expm_many`` (the generic
-    module's: they cost little run time and would double each size's compilation)."""
+    """The kernels for one matrix size: ``propagate`` (the engine's entry point) and
+    ``observed_order`` from the module specialised for the size, or from the generic one;
+    ``expm_many`` always from the generic module (only :func:`flexstudy.expm.expm_stack` uses it; it
+    would double each size's compilation), loaded on first use."""
 
-    def __init__(self, propagate, generic, m: int, path):
-        self.propagate = propagate
-        self.observed_order = generic.observed_order
-        self._generic = generic
+    def __init__(self, mod, m: int):
+        self.propagate = mod.propagate
+        self.observed_order = mod.observed_order
         self.m = m
-        self.path = path
+        self.path = mod.__file__
 
     def expm_many(self, a, out):
         """out[k] = exp(a[k]) for a stack (n, m, m), real or complex (the complex exponential is
         compiled on its first use)."""
-        if a.dtype.kind == "c" and not self._generic.expm_many.signatures[1:]:
-            _compile_complex(self._generic)
-        self._generic.expm_many(a, out)
+        gen = _generic()
+        if a.dtype.kind == "c" and not gen.expm_many.signatures[1:]:
+            _compile_complex(gen)
+        gen.expm_many(a, out)
 
 
 def kernels(m: int) -> KernelSet:
     """The compiled kernels for ``m x m`` matrices (see :class:`KernelSet` and ``_kernel_template.py``):
-    ``propagate`` specialised for ``m`` when ``m`` is in :func:`specialised_sizes`, else the generic
-    one (the same results)."""
+    specialised for ``m`` when ``m`` is in :func:`specialised_sizes`, else the generic ones (the same
+    results)."""
     m = int(m)
     ks = _LOADED.get(m)
     if ks is not None:
         return ks
     if m < 1:
         raise ValueError(f"matrix size must be >= 1; got {m}")
-    gen = _generic()
     if m in specialised_sizes():
-        mod = _load(_specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems", _warm_propagate)
+        mod = _load(_specialised_source(m), f"flexstudy_kernels_m{m}", f"{m} x {m} systems", _warm_engine)
     else:
-        mod = gen
-    ks = KernelSet(mod.propagate, gen, m, mod.__file__)
+        mod = _generic()
+    ks = KernelSet(mod, m)
     _self_check(ks, m, mod.__file__)
     _LOADED[m] = ks
     return ks
@@ -262,8 +262,7 @@ def _load(src: str, stem: str, what: str, warm):
         # the engine's entry points have their one signature now: no compilation outside the
         # vectorizer setting (a call with other types, e.g. a read-only array, is an error)
         mod.propagate.disable_compile()
-        if warm is _warm:
-            mod.observed_order.disable_compile()
+        mod.observed_order.disable_compile()
         if first:
             seconds = time.perf_counter() - t0
             _say(f"flexstudy: compiled the Floquet kernel for {what} in {seconds:.1f} s")
@@ -345,46 +344,46 @@ def _slp_vectorize():
 
 
 def _self_check(mod, m: int, path) -> None:
-    """One Magnus-4 step of a random affine system and two exponentials, against numpy and scipy:
-    a kernel that was miscompiled fails here, before any result is computed with it."""
+    """Two Magnus-4 steps of a random affine system, a small one and one whose exponential needs
+    squarings, against numpy and scipy: a kernel that was miscompiled fails here, before any result
+    is computed with it."""
     from scipy.linalg import expm
 
     rng = np.random.default_rng(20261215)
     G = rng.standard_normal((1, 2, 2, m, m))
     coef = np.array([[1.0, 0.7]])
-    h = 0.3
-    A1, A2 = (coef[0, 0] * G[0, q, 0] + coef[0, 1] * G[0, q, 1] for q in range(2))
-    om = 0.5 * h * (A1 + A2) + (np.sqrt(3.0) * h * h / 12.0) * (A2 @ A1 - A1 @ A2)
-    phi, ld = np.tile(np.eye(m), (1, 1, 1)), np.zeros(1)
-    mod.propagate(coef, G, no_values(m), h, 4, 0, 0, phi, ld, np.empty((1, 0, m, m)), True)
-    a = rng.standard_normal((2, m, m)) * np.array([0.5, 6.0])[:, None, None]
-    e = np.empty_like(a)
-    mod.expm_many(a, e)
-    ref = [expm(om)] + [expm(x) for x in a]
-    got = [phi[0]] + list(e)
+    got, ref, err_ld = [], [], 0.0
+    for h in (0.3, 1.5):
+        A1, A2 = (coef[0, 0] * G[0, q, 0] + coef[0, 1] * G[0, q, 1] for q in range(2))
+        om = 0.5 * h * (A1 + A2) + (np.sqrt(3.0) * h * h / 12.0) * (A2 @ A1 - A1 @ A2)
+        phi, ld = np.tile(np.eye(m), (1, 1, 1)), np.zeros(1)
+        mod.propagate(coef, G, no_values(m), h, 4, 0, 0, phi, ld, np.empty((1, 0, m, m)), True)
+        got.append(phi[0])
+        ref.append(expm(om))
+        err_ld = max(err_ld, abs(ld[0] - np.trace(om)) / max(1.0, abs(np.trace(om))))
     err = max(np.abs(g - r).max() / np.abs(r).max() for g, r in zip(got, ref))
-    err_ld = abs(ld[0] - np.trace(om)) / max(1.0, abs(np.trace(om)))
-    if not (err <= 1e-9 and err_ld <= 1e-9):  # rounding: ~1e-12 (norm 6); a miscompilation: O(1)
+    if not (err <= 1e-9 and err_ld <= 1e-9):  # rounding: ~1e-12; a miscompilation: O(1)
         raise RuntimeError(f"the compiled kernel {path} for {m} x {m} matrices disagrees with scipy "
                            f"(relative errors {err:.1e} and {err_ld:.1e}, expected <= 1e-9): delete the file "
                            "and its __pycache__ to recompile it, and report the Numba/llvmlite versions")
 
 
-def _warm_propagate(mod) -> None:
-    """Compile (or load) ``propagate`` for the argument types the engine passes (the types do not
-    depend on the size: 2 x 2 arrays serve the generic kernel)."""
+def _warm_engine(mod) -> None:
+    """Compile (or load) the engine's entry points, ``propagate`` and ``observed_order``, for the
+    argument types the engine passes (the types do not depend on the size: 2 x 2 arrays serve the
+    generic kernel)."""
     m = mod.M if hasattr(mod, "M") else 2
     phi = np.tile(np.eye(m), (1, 1, 1))
     ld = np.zeros(1)
     out = np.empty((1, 0, m, m))
     mod.propagate(np.ones((1, 1)), np.zeros((1, 2, 1, m, m)), no_values(m), 0.1, 4, 0, 0, phi, ld, out, True)
+    one = np.ones(1)
+    mod.observed_order(one, 2.0 * one, one, 2.0 * one, 4.0, np.empty(1))
 
 
 def _warm(mod) -> None:
     """Every entry point of the generic module (``expm_many`` for real stacks; complex on first use)."""
-    _warm_propagate(mod)
-    one = np.ones(1)
-    mod.observed_order(one, 2.0 * one, one, 2.0 * one, 4.0, np.empty(1))
+    _warm_engine(mod)
     a = np.zeros((1, 2, 2))
     mod.expm_many(a, np.empty_like(a))
 
