@@ -501,3 +501,48 @@ def test_derivation_is_cached_in_memory_and_on_disk(tmp_path, monkeypatch):
     # a different structure has a different key
     other = (symbolic.LinkStructure("revolute", symbolic.BodyStructure("rigid")),)
     assert symbolic.structure_key(other) != key
+
+
+# -- (11) bad modal input of a flexible body is rejected at construction ------------------------------
+
+
+def _modes(name, k, modes):
+    d = _data(name)
+    d["chain"][k]["body"]["modes"] = modes
+    return d
+
+
+MODAL_BAD = {
+    # rr_rigid_flexible: chain[0] rigid, chain[1] flexible; rr_two_flexible: both flexible
+    "repeated": ("rr_rigid_flexible", 1, {"count": 2, "beta_l": [1.875, 1.875]},
+                 ["chain[1].body.modes.beta_l: expected distinct values", "[0] = 1.875 and [1] = 1.875"]),
+    "repeated_first_body": ("rr_two_flexible", 0, {"count": 2, "beta_l": [4.694, 4.694]},
+                            ["chain[0].body.modes.beta_l: expected distinct values", "[0] = 4.694 and [1] = 4.694"]),
+    "repeated_second_body": ("rr_two_flexible", 1, {"count": 2, "beta_l": [1.875, 1.875]},
+                             ["chain[1].body.modes.beta_l: expected distinct values"]),
+    "non_positive": ("rr_rigid_flexible", 1, {"count": 2, "beta_l": [1.875, -4.694]},
+                     ["chain[1].body.modes.beta_l[1]: expected a number > 0; got -4.694"]),
+    "dependent": ("rr_rigid_flexible", 1, {"count": 2, "beta_l": [1.875, 1.87501]},
+                  ["chain[1].body.modes.beta_l: expected values whose modal mass matrix", "positive definite"]),
+    "off_root": ("rr_rigid_flexible", 1, {"count": 2, "beta_l": [1.875, 4.0], "check_roots": True},
+                 ["chain[1].body.modes.beta_l: expected roots of cos(b) cosh(b) = -1",
+                  "chain[1].body.modes.check_roots is true", "[1] = 4.0 (nearest root 4.694091133)"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MODAL_BAD))
+def test_chain_bad_modal_input_rejected(case):
+    name, k, modes, needles = MODAL_BAD[case]
+    with pytest.raises(ConfigError) as err:
+        arm_from_dict(_modes(name, k, modes), "config/arms/bad_chain.yaml")
+    msg = str(err.value)
+    assert msg.startswith("config/arms/bad_chain.yaml: "), msg
+    for needle in needles:
+        assert needle in msg, (needle, msg)
+
+
+@pytest.mark.parametrize("modes", [{"count": 2, "beta_l": [1.8751, 4.6941], "check_roots": True},
+                                   {"count": 2, "beta_l": [1.875, 4.0]}])  # check_roots is false by default
+def test_chain_good_modal_input_accepted(modes):
+    arm = arm_from_dict(_modes("rr_rigid_flexible", 1, modes), "config/arms/good_chain.yaml")
+    np.testing.assert_array_equal(arm.modes.beta_l, modes["beta_l"])

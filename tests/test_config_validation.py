@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from flexstudy.arms import read_yaml
+from flexstudy.arms import load_arm, read_yaml
 from flexstudy.config import check_config
 from flexstudy.errors import ConfigError
 
@@ -100,6 +100,67 @@ def test_check_config_rejects(tmp_path, case):
 def test_valid_smoke_config_passes():
     arms = check_config(read_yaml(SMOKE), source=str(SMOKE), root=ROOT)
     assert set(arms) == {"single_link", "tr_manipulator"}
+
+
+# -- modal input: rejected when the arm file is loaded, before any work ----------------------------
+
+# (id, modes block, substrings the message must contain after "<file>: ")
+MODAL_CASES = [
+    ("repeated", {"count": 2, "beta_l": [1.875, 1.875]},
+     ["modes.beta_l: expected distinct values", "[0] = 1.875 and [1] = 1.875"]),
+    ("non_positive", {"count": 2, "beta_l": [1.875, -4.694]}, ["modes.beta_l[1]: expected a number > 0; got -4.694"]),
+    ("nan", {"count": 2, "beta_l": [1.875, math.nan]}, ["modes.beta_l[1]: expected a finite number; got nan"]),
+    ("dependent", {"count": 2, "beta_l": [1.875, 1.87501]},
+     ["modes.beta_l: expected values whose modal mass matrix", "positive definite", "[1.875, 1.87501]"]),
+    ("off_root", {"count": 2, "beta_l": [1.875, 4.0], "check_roots": True},
+     ["modes.beta_l: expected roots of cos(b) cosh(b) = -1", "[1] = 4.0 (nearest root 4.694091133)"]),
+    ("check_roots_not_boolean", {"count": 1, "check_roots": "yes"}, ["modes.check_roots: expected boolean", "'yes'"]),
+]
+
+
+def _arm_file(tmp_path, modes):
+    arm = read_yaml(SL_ARM)
+    arm["modes"] = copy.deepcopy(modes)
+    path = tmp_path / "single_link.yaml"
+    path.write_text(yaml.safe_dump(arm, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize("case", MODAL_CASES, ids=[c[0] for c in MODAL_CASES])
+def test_load_arm_rejects_bad_modal_input(tmp_path, case):
+    _, modes, needles = case
+    path = _arm_file(tmp_path, modes)
+    with pytest.raises(ConfigError) as exc:
+        load_arm(path)
+    msg = str(exc.value)
+    assert msg.startswith(f"{path}: "), msg
+    for needle in needles:
+        assert needle in msg, f"{needle!r} not in {msg!r}"
+
+
+@pytest.mark.parametrize("modes", [{"count": 2, "beta_l": [1.8751, 4.6941], "check_roots": True},
+                                   {"count": 2, "beta_l": [1.875, 4.0]},  # check_roots is false by default
+                                   {"count": 2, "check_roots": True}])  # exact roots
+def test_load_arm_accepts_good_modal_input(tmp_path, modes):
+    arm = load_arm(_arm_file(tmp_path, modes))
+    assert arm.n_modes == 2
+
+
+def test_check_config_rejects_repeated_beta_l_before_any_job(tmp_path):
+    # check_config is what workflow/rules/common.smk calls before the DAG is built
+    cfgfile = _write_inputs(tmp_path, "sl_arm", ["modes"], {"count": 2, "beta_l": [1.875, 1.875]})
+    with pytest.raises(ConfigError) as exc:
+        check_config(read_yaml(cfgfile), source=str(cfgfile), root=ROOT)
+    msg = str(exc.value)
+    assert msg.startswith(f"{tmp_path / 'arms' / 'single_link.yaml'}: modes.beta_l: expected distinct values"), msg
+    assert "[0] = 1.875 and [1] = 1.875" in msg
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "config" / "arms").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_arm_file_of_the_repository_loads(path):
+    # the papers' files pin the printed beta_1 l = 1.875 (not the exact root): they must still load
+    arm = load_arm(path)
+    assert arm.n_modes >= 1
 
 
 def _snakemake():

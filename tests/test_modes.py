@@ -156,3 +156,71 @@ def test_weighted_slope_products_unit_weight_symmetric():
     s = mc.weighted_slope_products(lambda x: np.ones_like(x))
     np.testing.assert_allclose(s, s.T, rtol=1e-14, atol=0)
     assert np.all(np.linalg.eigvalsh(s) > 0)
+
+
+# -- modal input that makes the model singular or is not what it claims ---------------------------
+
+
+@pytest.mark.parametrize(
+    "beta_l, i, j",
+    [([1.875, 1.875], 0, 1), ([1.875, 1.875 * (1 + 5e-7)], 0, 1), ([4.694, 1.875, 4.694], 0, 2)],
+)
+def test_repeated_beta_l_rejected_naming_both_entries(beta_l, i, j):
+    # two equal modes: m_ij = int X_i X_j dx is singular, the first Floquet solve would fail
+    with pytest.raises(ConfigError) as err:
+        modal_constants(0.9, len(beta_l), beta_l, source="arm.yaml", key="modes.beta_l")
+    msg = str(err.value)
+    assert msg.startswith("arm.yaml: modes.beta_l: expected distinct values"), msg
+    assert f"[{i}] = {beta_l[i]!r} and [{j}] = {beta_l[j]!r}" in msg, msg
+
+
+def test_repeated_beta_l_without_source_names_the_argument():
+    with pytest.raises(ConfigError, match=r"^`beta_l`: expected distinct values"):
+        modal_constants(0.9, 2, [1.875, 1.875])
+
+
+def test_nearly_dependent_modes_rejected_by_the_mass_matrix():
+    # 5.3e-6 apart: distinct, but m_ij is numerically singular (smallest/largest eigenvalue ~8e-14)
+    beta_l = [1.875, 1.87501]
+    with pytest.raises(ConfigError) as err:
+        modal_constants(0.9, 2, beta_l, source="arm.yaml", key="modes.beta_l")
+    msg = str(err.value)
+    assert msg.startswith("arm.yaml: modes.beta_l: expected values whose modal mass matrix"), msg
+    assert "positive definite" in msg and "[1.875, 1.87501]" in msg
+    ratio = float(msg.split("smallest/largest eigenvalue ")[-1].split(" for")[0])
+    assert 0 <= ratio < 1e-10
+
+
+def test_well_separated_modes_pass_the_mass_matrix_check():
+    # the first value 1.875 is the papers'; 1.9 is 1.3 % away: m_ij is ill-conditioned but positive definite
+    mc = modal_constants(0.9, 2, [1.875, 1.9])
+    ev = np.linalg.eigvalsh(mc.m)
+    assert ev[0] / ev[-1] > 1e-10
+
+
+def test_huge_beta_l_rejected_without_overflow_warning():
+    # cosh(1000) overflows: a ConfigError, not a RuntimeWarning (warnings are errors) nor a NaN
+    with pytest.raises(ConfigError, match=r"non-finite m_ij for \[1\.875, 1000\.0\]"):
+        modal_constants(0.9, 2, [1.875, 1000.0], source="arm.yaml", key="modes.beta_l")
+
+
+def test_check_roots_rejects_a_value_off_the_roots_naming_the_nearest_root():
+    with pytest.raises(ConfigError) as err:
+        modal_constants(0.9, 2, [1.875, 4.0], check_roots=True, source="arm.yaml", key="modes.beta_l")
+    msg = str(err.value)
+    assert msg.startswith("arm.yaml: modes.beta_l: expected roots of cos(b) cosh(b) = -1"), msg
+    assert "modes.check_roots is true" in msg
+    assert "[1] = 4.0 (nearest root 4.694091133)" in msg
+    assert "[0]" not in msg  # 1.875 is 5.5e-5 from the first root: accepted
+
+
+@pytest.mark.parametrize("beta_l", [[1.8751, 4.6941], [1.875, 4.694], EXACT_ROOTS])
+def test_check_roots_accepts_values_near_the_roots(beta_l):
+    mc = modal_constants(0.9, len(beta_l), beta_l, check_roots=True)
+    np.testing.assert_array_equal(mc.beta_l, beta_l)
+
+
+def test_check_roots_is_off_by_default():
+    # [1.875, 4.0] is distinct with a positive definite m_ij: only check_roots rejects it
+    mc = modal_constants(0.9, 2, [1.875, 4.0])
+    assert mc.n_modes == 2

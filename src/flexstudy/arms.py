@@ -105,7 +105,9 @@ def arm_from_dict(data: dict, source: str = "<dict>"):
         )
     if cls.kind == "tr_manipulator" and count != 1:
         raise ConfigError(f"{source}: modes.count: the T-R model supports exactly 1 assumed mode; got {count}")
-    mc = modal_constants(params["length"], count, beta_l)
+    # repeated beta_l, a singular modal mass matrix, and (modes.check_roots) values off the roots
+    mc = modal_constants(params["length"], count, beta_l, check_roots=bool(modes.get("check_roots", False)),
+                         source=source, key="modes.beta_l")
     laws = [HarmonicLaw(float(m["offset"]), float(m["amplitude"]), m["waveform"]) for m in data["motion"]]
     options = {**OPTIONS_DEFAULTS, **data.get("options", {})} if cls.kind == "single_link" else {}
     return cls(name=data["name"], params=params, modes=mc, laws=laws, numerics=numerics, source=source,

@@ -11,6 +11,11 @@ and the constants are those of eqs. (10) and (15): the tip value
 :math:`X_i(l)`, :math:`C_i=\\int_0^l X_i\\,dx`, :math:`D_i=\\int_0^l xX_i\\,dx`,
 :math:`m_{ij}=\\int_0^l X_iX_j\\,dx` and :math:`k^*_{ij}=\\int_0^l X_i''X_j''\\,dx`
 (the T-R paper calls :math:`m_{11}` :math:`n_{11}`).
+
+:func:`modal_constants` rejects modal input that would make the model singular or
+meaningless before anything is computed with it: repeated :math:`\\beta_i l`, a modal
+mass matrix :math:`m_{ij}` that is not positive definite and, on request, values that
+are not roots of :math:`\\cos\\beta\\cosh\\beta=-1`.
 """
 
 from __future__ import annotations
@@ -21,9 +26,27 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["clamped_free_roots", "ModalConstants", "modal_constants", "mode_shape"]
+__all__ = [
+    "clamped_free_roots",
+    "ModalConstants",
+    "modal_constants",
+    "mode_shape",
+    "BETA_L_SEPARATION",
+    "MASS_EIGENVALUE_RATIO",
+    "ROOT_RTOL",
+]
 
 _GAUSS_NODES = 200
+
+#: two :math:`\beta_i l` closer than this, relative to the larger, are one mode given twice
+#: (dimensionless): the modal mass matrix :math:`m_{ij}` is then singular
+BETA_L_SEPARATION = 1e-6
+#: smallest accepted ratio of the smallest to the largest eigenvalue of :math:`m_{ij}`
+#: (dimensionless); below it the modes are numerically dependent
+MASS_EIGENVALUE_RATIO = 1e-10
+#: ``check_roots``: largest accepted distance of a :math:`\beta_i l` from a root of
+#: :math:`\cos\beta\cosh\beta=-1`, relative to the root (the papers' 1.875 is 5.5e-5 from it)
+ROOT_RTOL = 1e-3
 
 
 def clamped_free_roots(n: int) -> np.ndarray:
@@ -128,7 +151,8 @@ def _gauss(length: float):
     return 0.5 * length * (u + 1.0), 0.5 * length * w
 
 
-def modal_constants(length: float, n_modes: int = 1, beta_l=None) -> ModalConstants:
+def modal_constants(length: float, n_modes: int = 1, beta_l=None, *, check_roots: bool = False,
+                    source: str | None = None, key: str = "beta_l") -> ModalConstants:
     """Compute the modal constants of a clamped-free beam.
 
     Parameters
@@ -140,6 +164,13 @@ def modal_constants(length: float, n_modes: int = 1, beta_l=None) -> ModalConsta
     beta_l : sequence of float, optional
         Values of :math:`\\beta_i l` to use (both papers used 1.875 for mode 1).
         When omitted, the exact roots of :math:`\\cos\\beta\\cosh\\beta=-1` are used.
+    check_roots : bool
+        Also require every :math:`\\beta_i l` to lie within a relative :data:`ROOT_RTOL`
+        of a root of :math:`\\cos\\beta\\cosh\\beta=-1` (arm-file key ``modes.check_roots``).
+    source, key : str, optional
+        The file and the key path of ``beta_l`` in it, for messages
+        (``"config/arms/a.yaml: modes.beta_l: expected ...; got ..."``); without
+        ``source`` the messages name the argument.
 
     Returns
     -------
@@ -148,27 +179,84 @@ def modal_constants(length: float, n_modes: int = 1, beta_l=None) -> ModalConsta
     Raises
     ------
     ConfigError
-        If ``length`` is not positive or ``beta_l`` does not have ``n_modes`` positive entries.
+        If ``length`` is not positive, ``beta_l`` does not have ``n_modes`` finite positive
+        entries, two entries are equal within a relative :data:`BETA_L_SEPARATION`, the modal
+        mass matrix :math:`m_{ij}` is not positive definite (smallest / largest eigenvalue
+        below :data:`MASS_EIGENVALUE_RATIO`) or, with ``check_roots``, an entry is not close
+        to a root.
     """
     if not np.isfinite(length) or length <= 0:
         raise ConfigError(f"`length` must be a finite number > 0 m; got {length!r}")
+    where = f"{source}: {key}" if source is not None else f"`{key}`"
     if beta_l is None:
         bl = clamped_free_roots(n_modes)
     else:
         bl = np.asarray(beta_l, dtype=float).ravel()
         if bl.size != n_modes or not np.all(np.isfinite(bl)) or np.any(bl <= 0):
-            raise ConfigError(
-                f"`beta_l` must hold {n_modes} finite positive numbers; got {list(np.atleast_1d(beta_l))!r}"
-            )
+            got = bl.tolist()
+            if source is None:
+                raise ConfigError(f"`beta_l` must hold {n_modes} finite positive numbers; got {got!r}")
+            raise ConfigError(f"{where}: expected {n_modes} finite number(s) > 0; got {got!r}")
+        _check_distinct(bl, where)
+        if check_roots:
+            flag = f"{key.rpartition('.')[0]}.check_roots" if "." in key else "check_roots"
+            _check_roots(bl, where, flag)
     x, wq = _gauss(length)
-    X = np.array([mode_shape(x, b, length, 0) for b in bl])
-    X2 = np.array([mode_shape(x, b, length, 2) for b in bl])
+    with np.errstate(over="ignore", invalid="ignore"):  # huge beta_l: reported below, not warned
+        X = np.array([mode_shape(x, b, length, 0) for b in bl])
+        X2 = np.array([mode_shape(x, b, length, 2) for b in bl])
+        X_tip = np.array([float(mode_shape(length, b, length, 0)) for b in bl])
+    m = np.einsum("ik,jk,k->ij", X, X, wq)
+    _check_mass(m, bl, where)
     return ModalConstants(
         beta_l=bl,
-        X_tip=np.array([float(mode_shape(length, b, length, 0)) for b in bl]),
+        X_tip=X_tip,
         C=X @ wq,
         D=X @ (wq * x),
-        m=np.einsum("ik,jk,k->ij", X, X, wq),
+        m=m,
         k_star=np.einsum("ik,jk,k->ij", X2, X2, wq),
         length=float(length),
     )
+
+
+def _check_distinct(bl: np.ndarray, where: str) -> None:
+    """Reject entries equal within a relative :data:`BETA_L_SEPARATION` (naming every such pair)."""
+    close = np.abs(bl[:, None] - bl[None, :]) <= BETA_L_SEPARATION * np.maximum(bl[:, None], bl[None, :])
+    pairs = np.argwhere(np.triu(close, k=1))
+    if pairs.size:
+        got = "; ".join(f"[{i}] = {float(bl[i])!r} and [{j}] = {float(bl[j])!r}" for i, j in pairs)
+        raise ConfigError(
+            f"{where}: expected distinct values (relative separation > {BETA_L_SEPARATION:g}; a repeated "
+            f"mode makes the modal mass matrix singular); got entries {got}"
+        )
+
+
+def _check_roots(bl: np.ndarray, where: str, flag: str) -> None:
+    """Reject entries farther than a relative :data:`ROOT_RTOL` from every root of cos(b) cosh(b) = -1."""
+    # the i-th root lies in ((i - 1) pi, i pi): these cover the neighbours of every entry
+    roots = clamped_free_roots(int(bl.max() // np.pi) + 2)
+    nearest = roots[np.abs(bl[:, None] - roots[None, :]).argmin(axis=1)]
+    far = np.flatnonzero(np.abs(bl - nearest) > ROOT_RTOL * nearest)
+    if far.size:
+        got = "; ".join(f"[{i}] = {float(bl[i])!r} (nearest root {nearest[i]:.10g})" for i in far)
+        raise ConfigError(
+            f"{where}: expected roots of cos(b) cosh(b) = -1 within a relative {ROOT_RTOL:g} "
+            f"({flag} is true); got {got}"
+        )
+
+
+def _check_mass(m: np.ndarray, bl: np.ndarray, where: str) -> None:
+    """Reject a modal mass matrix m_ij that is not finite or not positive definite."""
+    if not np.all(np.isfinite(m)):
+        raise ConfigError(
+            f"{where}: expected values whose mode shapes can be evaluated (finite m_ij = int X_i X_j dx); "
+            f"got non-finite m_ij for {bl.tolist()!r}"
+        )
+    ev = np.linalg.eigvalsh(m)
+    ratio = ev[0] / np.abs(ev).max()
+    if not ratio >= MASS_EIGENVALUE_RATIO:
+        raise ConfigError(
+            f"{where}: expected values whose modal mass matrix m_ij = int X_i X_j dx is positive definite "
+            f"(smallest/largest eigenvalue >= {MASS_EIGENVALUE_RATIO:g}); got smallest/largest eigenvalue "
+            f"{ratio:.3g} for {bl.tolist()!r}"
+        )

@@ -154,7 +154,10 @@ class ChainArm(ArmModel):
         ------
         ConfigError
             On what the schema cannot check: a motion list not matching the joints,
-            a zero prismatic direction, ``beta_l`` not matching ``modes.count``.
+            a zero prismatic direction, ``beta_l`` not matching ``modes.count``, repeated
+            ``beta_l``, a modal mass matrix that is not positive definite, ``beta_l`` off the
+            roots of cos(b) cosh(b) = -1 when ``modes.check_roots`` is true
+            (:func:`flexstudy.modes.modal_constants`).
         """
         _check_chain(data, source)
         chain = data["chain"]
@@ -179,7 +182,9 @@ class ChainArm(ArmModel):
             else:
                 md = b.get("modes", {})
                 length = float(b["length"])
-                mc = modal_constants(length, int(md.get("count", 1)), md.get("beta_l"))
+                mc = modal_constants(length, int(md.get("count", 1)), md.get("beta_l"),
+                                     check_roots=bool(md.get("check_roots", False)), source=source,
+                                     key=f"chain[{k - 1}].body.modes.beta_l")
                 body_modes.append((k, mc))
                 params.update({f"mu_{k}": float(b["density"]) * float(b["area"]), f"l_{k}": length,
                                f"r_{k}": float(b.get("hub", {}).get("radius", 0.0)),
