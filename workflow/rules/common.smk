@@ -39,12 +39,6 @@ except ConfigError as _err:
 validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.yaml"))
 STUDIES = config["studies"]
 
-# Floquet kernels specialised for the closed loops of this configuration's arms (2 n states), where
-# the designs, maps and sweeps spend their time; every other size (the augmented periodic responses,
-# the mode-convergence models) uses the generic kernel.  The two give bit-identical results, so this
-# trades a first run's compilation against run time only (docs/performance.md); the jobs inherit the
-# setting, and a user's $FLEXSTUDY_SPECIALISE wins.
-os.environ.setdefault("FLEXSTUDY_SPECIALISE", ",".join(str(s) for s in sorted({2 * a.n for a in ARMS.values()})))
 
 
 wildcard_constraints:
