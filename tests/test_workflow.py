@@ -226,19 +226,28 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache
     README: after Ctrl-C `snakemake -j2`; after a SIGKILL `snakemake --unlock`, then `snakemake -j2`
     (the workflow profile profiles/default supplies rerun-incomplete).
     """
-    proc = subprocess.Popen(_snakemake_cmd(tmp_path, SMOKE_SINGLE, "-j2"), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env=_env(smoke_cache), start_new_session=True)
-    deadline = time.time() + 120
-    # wait until results exist and a job is running (its outputs are marked incomplete), then interrupt the group
-    while time.time() < deadline:
-        done = list((tmp_path / "results").rglob("*.parquet")) if (tmp_path / "results").exists() else []
-        if (len(done) >= 2 and _incomplete_markers(tmp_path)) or proc.poll() is not None:
+    # the interruption must land while a job runs; a job that finishes between the check and the
+    # signal leaves nothing to resume, so that case is retried in a new folder (timing, not behaviour)
+    for attempt in range(4):
+        work = tmp_path / f"attempt{attempt}"
+        work.mkdir()
+        proc = subprocess.Popen(_snakemake_cmd(work, SMOKE_SINGLE, "-j2"), stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, env=_env(smoke_cache), start_new_session=True)
+        deadline = time.time() + 120
+        # wait until results exist and a job is running (its outputs are marked incomplete), then
+        # interrupt the group
+        while time.time() < deadline:
+            done = list((work / "results").rglob("*.parquet")) if (work / "results").exists() else []
+            if (len(done) >= 2 and _incomplete_markers(work)) or proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout=60)
+        if _incomplete_markers(work):
             break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    os.killpg(proc.pid, sig)
-    proc.wait(timeout=60)
-    assert _incomplete_markers(tmp_path), "no job was interrupted: the test would not exercise the resume"
+    assert _incomplete_markers(work), "no job was interrupted: the test would not exercise the resume"
+    tmp_path = work
     for p in (tmp_path / "results").rglob("*.parquet"):
         try:
             pq.read_metadata(p)
