@@ -34,16 +34,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
-from reference_workload import reference_seconds  # noqa: E402
-
-
-def _time(fn, reps):
-    best = np.inf
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+from reference_workload import best_of, reference_seconds  # noqa: E402
 
 
 def main(argv=None):
@@ -86,7 +77,7 @@ def main(argv=None):
                 mod.propagate(coef, G, K.no_values(m), h, 4, 0, 0, phi, ld, np.empty((b, 0, m, m)), True)
                 return phi, ld
             res[label] = call()
-            times[label] = _time(call, args.reps) / (b * L) * 1e6
+            times[label] = best_of(call, args.reps) / (b * L) * 1e6
         same = all(np.array_equal(x, y) for x, y in zip(res["spec"], res["gen"]))
         print(f"{m:4d}  {times['spec']:14.3f}  {times['gen']:10.3f}  {times['con']:11.3f}  "
               f"{times['gen'] / times['spec']:12.2f}  {times['con'] / times['spec']:13.3f}  {str(same):>9}  "

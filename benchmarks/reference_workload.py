@@ -39,14 +39,19 @@ def workload() -> float:
     return s
 
 
-def reference_seconds(reps: int = 3) -> float:
-    """Best-of-``reps`` CPU seconds of :func:`workload` in this process."""
+def best_of(fn, reps: int, clock=time.perf_counter) -> float:
+    """The smallest of ``reps`` timings of ``fn()`` by ``clock`` (the benchmarks' one timing loop)."""
     best = np.inf
     for _ in range(reps):
-        t0 = time.process_time()
-        workload()
-        best = min(best, time.process_time() - t0)
+        t0 = clock()
+        fn()
+        best = min(best, clock() - t0)
     return best
+
+
+def reference_seconds(reps: int = 3) -> float:
+    """Best-of-``reps`` CPU seconds of :func:`workload` in this process."""
+    return best_of(workload, reps, time.process_time)
 
 
 if __name__ == "__main__":
