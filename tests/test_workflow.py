@@ -226,8 +226,10 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache
     README: after Ctrl-C `snakemake -j2`; after a SIGKILL `snakemake --unlock`, then `snakemake -j2`
     (the workflow profile profiles/default supplies rerun-incomplete).
     """
-    # the interruption must land while a job runs; a job that finishes between the check and the
-    # signal leaves nothing to resume, so that case is retried in a new folder (timing, not behaviour)
+    # the interruption must land while a job runs.  After SIGKILL its outputs stay marked incomplete;
+    # after SIGINT Snakemake kills the running jobs and cleans up after them itself (their outputs
+    # and markers removed).  Either way the resume must have work left; a signal that lands between
+    # two jobs leaves nothing to resume, so that case is retried in a new folder (timing, not behaviour)
     for attempt in range(4):
         work = tmp_path / f"attempt{attempt}"
         work.mkdir()
@@ -244,10 +246,14 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache
         assert proc.poll() is None, "the run ended before it could be interrupted"
         os.killpg(proc.pid, sig)
         proc.wait(timeout=60)
-        if _incomplete_markers(work):
+        if _incomplete_markers(work) if sig == signal.SIGKILL else proc.returncode != 0:
             break
-    assert _incomplete_markers(work), "no job was interrupted: the test would not exercise the resume"
+    if sig == signal.SIGKILL:
+        assert _incomplete_markers(work), "no job was interrupted: the test would not exercise the resume"
+    else:
+        assert proc.returncode != 0, "the run finished: the test would not exercise the resume"
     tmp_path = work
+    before = {p.relative_to(work) for p in (work / "results").rglob("*.parquet")}
     for p in (tmp_path / "results").rglob("*.parquet"):
         try:
             pq.read_metadata(p)
@@ -261,6 +267,8 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache
     ref = _digests(smoke_run)
     assert ours and all(ref[k] == v for k, v in ours.items()), sorted(k for k, v in ours.items() if ref.get(k) != v)
     assert "Nothing to be done" in _run(tmp_path, "-j2", configfile=SMOKE_SINGLE, cache=smoke_cache)
+    after = {p.relative_to(work) for p in (work / "results").rglob("*.parquet")}
+    assert before < after, "the resume had nothing to do"
 
 
 def test_workflow_profile_sets_the_documented_defaults():
