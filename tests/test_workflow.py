@@ -227,14 +227,17 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache
     (the workflow profile profiles/default supplies rerun-incomplete).
     """
     # the interruption must land while a job runs.  After SIGKILL its outputs stay marked incomplete;
-    # after SIGINT Snakemake kills the running jobs and cleans up after them itself (their outputs
-    # and markers removed).  Either way the resume must have work left; a signal that lands between
-    # two jobs leaves nothing to resume, so that case is retried in a new folder (timing, not behaviour)
+    # after SIGINT Snakemake stops with an error and may clean up after the killed jobs itself.  Either
+    # way the resume must have work left; a signal that lands between two jobs leaves nothing to
+    # resume, so that case is retried in a new folder (timing, not behaviour)
     for attempt in range(4):
         work = tmp_path / f"attempt{attempt}"
         work.mkdir()
+        # SIGINT restored to its default in the child: a test run started in the background of a
+        # non-interactive shell inherits SIGINT ignored, and Snakemake would then never see the Ctrl-C
         proc = subprocess.Popen(_snakemake_cmd(work, SMOKE_SINGLE, "-j2"), stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, env=_env(smoke_cache), start_new_session=True)
+                                stderr=subprocess.DEVNULL, env=_env(smoke_cache), start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         deadline = time.time() + 120
         # wait until results exist and a job is running (its outputs are marked incomplete), then
         # interrupt the group
