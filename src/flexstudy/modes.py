@@ -1,4 +1,4 @@
-"""Assumed modes of a clamped-free Euler-Bernoulli beam and their modal constants.
+"""Assumed modes of a clamped Euler-Bernoulli beam (free or loaded tip) and their modal constants.
 
 The mode shapes are those of eq. (5) of the single-link paper,
 
@@ -11,6 +11,31 @@ and the constants are those of eqs. (10) and (15): the tip value
 :math:`X_i(l)`, :math:`C_i=\\int_0^l X_i\\,dx`, :math:`D_i=\\int_0^l xX_i\\,dx`,
 :math:`m_{ij}=\\int_0^l X_iX_j\\,dx` and :math:`k^*_{ij}=\\int_0^l X_i''X_j''\\,dx`
 (the T-R paper calls :math:`m_{11}` :math:`n_{11}`).
+
+Two families of shapes (arm-file key ``modes.shape``, registry :data:`MODE_SHAPES`):
+
+``clamped_free`` (the default, the papers' choice)
+    :math:`\\beta_i l` the roots of :math:`\\cos\\beta\\cosh\\beta=-1` (or the values given),
+    :math:`\\sigma_i` as above.
+``loaded``
+    the eigenfunctions of the beam clamped at :math:`x=0` that carries at :math:`x=l` a rigid
+    load (:class:`TipLoad`) of mass :math:`m_t`, first moment :math:`s_t` (about the tip, along
+    the beam's axis) and rotary inertia :math:`J_t` (about the tip).  They have the form of
+    eq. (5), with :math:`\\sigma_i` from the tip conditions (:func:`loaded_sigma`)
+    :math:`EI\\,X''(l) = \\omega^2(s_tX(l) + J_tX'(l))` and
+    :math:`-EI\\,X'''(l) = \\omega^2(m_tX(l) + s_tX'(l))`, and :math:`b_i = \\beta_i l` the
+    roots of (:func:`loaded_frequency_equation`; :math:`a = m_t/\\mu l`, :math:`s = s_t/\\mu l^2`,
+    :math:`j = J_t/\\mu l^3`, :math:`\\omega_i = \\beta_i^2\\sqrt{EI/\\mu}`)
+
+    .. math::
+        1 + \\cos b\\cosh b + ab(\\cos b\\sinh b - \\sin b\\cosh b)
+        - jb^3(\\sin b\\cosh b + \\cos b\\sinh b)
+        + (aj - s^2)b^4(1 - \\cos b\\cosh b) - 2sb^2\\sin b\\sinh b = 0.
+
+    They are orthogonal with respect to the *loaded* mass operator (:math:`\\mu\\int X_iX_j\\,dx`
+    plus the load's kinetic energy), so the beam's own :math:`m_{ij}` is full; the models use the
+    full matrices, so their equations stay exact for these shapes.  Without a load they are the
+    clamped-free shapes, bit for bit.
 
 :func:`modal_constants` rejects modal input that would make the model singular or
 meaningless before anything is computed with it: repeated :math:`\\beta_i l`, a modal
@@ -28,12 +53,19 @@ from .errors import ConfigError
 
 __all__ = [
     "clamped_free_roots",
+    "clamped_free_sigma",
+    "loaded_frequency_equation",
+    "loaded_roots",
+    "loaded_sigma",
+    "TipLoad",
+    "MODE_SHAPES",
     "ModalConstants",
     "modal_constants",
     "mode_shape",
     "BETA_L_SEPARATION",
     "MASS_EIGENVALUE_RATIO",
     "ROOT_RTOL",
+    "LOAD_RTOL",
 ]
 
 _GAUSS_NODES = 200
@@ -47,6 +79,9 @@ MASS_EIGENVALUE_RATIO = 1e-10
 #: ``check_roots``: largest accepted distance of a :math:`\beta_i l` from a root of
 #: :math:`\cos\beta\cosh\beta=-1`, relative to the root (the papers' 1.875 is 5.5e-5 from it)
 ROOT_RTOL = 1e-3
+#: ``loaded``: largest accepted violation of :math:`m_tJ_t \ge s_t^2`, relative to :math:`m_tJ_t`
+#: (rounding of a load summed from bodies; a real rigid load always meets it)
+LOAD_RTOL = 1e-9
 
 
 def clamped_free_roots(n: int) -> np.ndarray:
@@ -76,8 +111,13 @@ def clamped_free_roots(n: int) -> np.ndarray:
     return np.array(roots)
 
 
-def mode_shape(x, beta_l: float, length: float, derivative: int = 0):
-    """Evaluate the clamped-free mode shape of eq. (5) or its derivatives.
+def clamped_free_sigma(beta_l):
+    """:math:`\\sigma = (\\cos\\beta l + \\cosh\\beta l)/(\\sin\\beta l + \\sinh\\beta l)` of eq. (5)."""
+    return (np.cos(beta_l) + np.cosh(beta_l)) / (np.sin(beta_l) + np.sinh(beta_l))
+
+
+def mode_shape(x, beta_l: float, length: float, derivative: int = 0, sigma: float | None = None):
+    """Evaluate the mode shape of eq. (5) or its derivatives.
 
     Parameters
     ----------
@@ -89,6 +129,9 @@ def mode_shape(x, beta_l: float, length: float, derivative: int = 0):
         Beam length :math:`l`, m.
     derivative : {0, 1, 2}
         Order of the derivative with respect to ``x``.
+    sigma : float, optional
+        :math:`\\sigma` of eq. (5); omitted: the clamped-free value (:func:`clamped_free_sigma`).
+        A ``loaded`` shape passes its own (:func:`loaded_sigma`).
 
     Returns
     -------
@@ -97,7 +140,8 @@ def mode_shape(x, beta_l: float, length: float, derivative: int = 0):
     """
     beta = beta_l / length
     bx = beta * np.asarray(x, dtype=float)
-    sigma = (np.cos(beta_l) + np.cosh(beta_l)) / (np.sin(beta_l) + np.sinh(beta_l))
+    if sigma is None:
+        sigma = clamped_free_sigma(beta_l)
     if derivative == 0:
         return np.cos(bx) - np.cosh(bx) + sigma * (np.sinh(bx) - np.sin(bx))
     if derivative == 1:
@@ -105,6 +149,135 @@ def mode_shape(x, beta_l: float, length: float, derivative: int = 0):
     if derivative == 2:
         return beta**2 * (-np.cos(bx) - np.cosh(bx) + sigma * (np.sinh(bx) + np.sin(bx)))
     raise ConfigError(f"`derivative` must be 0, 1 or 2; got {derivative!r}")
+
+
+@dataclass(frozen=True)
+class TipLoad:
+    """A rigid load carried at the tip of a clamped beam (``modes.shape: loaded``).
+
+    For an inner link of a chain it is everything outboard of the link's tip, taken as one rigid
+    body with the outboard joints locked in the mean configuration (flexible bodies undeformed).
+
+    Attributes
+    ----------
+    mass : float
+        :math:`m_t`, kg, >= 0.
+    first_moment : float
+        :math:`s_t = \\int \\xi\\,dm`, kg m: the first moment about the tip along the beam's axis
+        (positive outwards).  The component normal to the axis couples the tip rotation only to the
+        beam's axial motion, which the inextensible Euler-Bernoulli beam does not have.
+    inertia : float
+        :math:`J_t`, kg m^2, about the tip (>= :math:`s_t^2/m_t`).
+    """
+
+    mass: float = 0.0
+    first_moment: float = 0.0
+    inertia: float = 0.0
+
+    def ratios(self, mass_per_length: float, length: float):
+        """:math:`(a, s, j) = (m_t/\\mu l,\\; s_t/\\mu l^2,\\; J_t/\\mu l^3)`, dimensionless."""
+        ml = mass_per_length * length
+        return self.mass / ml, self.first_moment / (ml * length), self.inertia / (ml * length**2)
+
+    @property
+    def is_zero(self) -> bool:
+        return self.mass == 0.0 and self.first_moment == 0.0 and self.inertia == 0.0
+
+
+def loaded_frequency_equation(b, a: float = 0.0, s: float = 0.0, j: float = 0.0):
+    """The frequency equation of the loaded clamped beam, divided by :math:`\\cosh b` (well scaled).
+
+    .. math::
+        f(b) = \\frac{1}{\\cosh b}\\Big[1 + \\cos b\\cosh b + ab(\\cos b\\sinh b - \\sin b\\cosh b)
+        - jb^3(\\sin b\\cosh b + \\cos b\\sinh b) + (aj - s^2)b^4(1 - \\cos b\\cosh b)
+        - 2sb^2\\sin b\\sinh b\\Big]
+
+    (the determinant of the tip conditions over :math:`2b^5\\cosh b`; ``a = s = j = 0``: the
+    clamped-free :math:`\\cos b + 1/\\cosh b`).
+
+    Parameters
+    ----------
+    b : array_like
+        :math:`\\beta l`, > 0.
+    a, s, j : float
+        Tip mass, first moment and inertia over :math:`\\mu l`, :math:`\\mu l^2`, :math:`\\mu l^3`.
+    """
+    b = np.asarray(b, dtype=float)
+    c, sn, th, sech = np.cos(b), np.sin(b), np.tanh(b), 1.0 / np.cosh(b)
+    return (sech + c + a * b * (c * th - sn) - j * b**3 * (sn + c * th)
+            + (a * j - s * s) * b**4 * (sech - c) - 2.0 * s * b**2 * sn * th)
+
+
+def loaded_roots(n: int, a: float = 0.0, s: float = 0.0, j: float = 0.0) -> np.ndarray:
+    """The first ``n`` roots :math:`\\beta_i l` of :func:`loaded_frequency_equation`.
+
+    Bracketed by sign changes on a grid (geometric near 0, where a heavy load puts the first
+    root, then steps of 0.01) and refined by Brent's method.  A load only lowers the
+    frequencies (Rayleigh), so the i-th root is at most the i-th clamped-free root; the grid is
+    searched up to the n-th clamped-free root.
+
+    Parameters
+    ----------
+    n : int
+        Number of roots, >= 1.
+    a, s, j : float
+        Dimensionless load (:meth:`TipLoad.ratios`), ``a, j >= 0`` and ``a j >= s^2``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+
+    Raises
+    ------
+    ConfigError
+        If ``n`` is not a whole number >= 1 or fewer than ``n`` roots were found.
+    """
+    if int(n) != n or n < 1:
+        raise ConfigError(f"`n` must be a whole number >= 1; got {n!r}")
+    if a == 0.0 and s == 0.0 and j == 0.0:
+        return clamped_free_roots(n)
+    from scipy.optimize import brentq
+
+    top = clamped_free_roots(int(n))[-1] * (1.0 + 1e-9)
+    grid = np.unique(np.concatenate([np.geomspace(1e-4, 0.5, 400), np.arange(0.5, top + 0.01, 0.01), [top]]))
+    f = lambda b: float(loaded_frequency_equation(b, a, s, j))  # noqa: E731
+    vals = loaded_frequency_equation(grid, a, s, j)
+    roots = []
+    for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) <= 0):
+        if vals[k] == 0.0:
+            roots.append(float(grid[k]))
+        elif vals[k + 1] != 0.0:
+            roots.append(brentq(f, grid[k], grid[k + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
+        if len(roots) == n:
+            break
+    if len(roots) < n:
+        raise ConfigError(
+            f"loaded beam (a = {a:g}, s = {s:g}, j = {j:g}): expected {n} root(s) of the frequency equation "
+            f"below the {n}-th clamped-free root {top:.6g}; found {len(roots)}"
+        )
+    return np.array(roots)
+
+
+def loaded_sigma(beta_l, a: float = 0.0, s: float = 0.0, j: float = 0.0) -> np.ndarray:
+    """:math:`\\sigma_i` of eq. (5) for the loaded beam: :math:`X = \\phi_1 - \\sigma\\phi_2` meets the tip conditions.
+
+    With :math:`\\phi_1 = \\cos b\\xi - \\cosh b\\xi`, :math:`\\phi_2 = \\sin b\\xi - \\sinh b\\xi`
+    (:math:`\\xi = x/l`), the moment condition :math:`R_1` and the shear condition :math:`R_2`
+    are :math:`R_1(\\phi) = \\phi'' - b^4(s\\phi + j\\phi')` and
+    :math:`R_2(\\phi) = \\phi''' + b^4(a\\phi + s\\phi')` at :math:`\\xi = 1`; at a root they are
+    dependent, and :math:`\\sigma = R(\\phi_1)/R(\\phi_2)` is taken from the better conditioned one.
+    """
+    b = np.atleast_1d(np.asarray(beta_l, dtype=float))
+    c, sn, ch, sh = np.cos(b), np.sin(b), np.cosh(b), np.sinh(b)
+    b4 = b**4
+    # phi, phi', phi'', phi''' at xi = 1 (derivatives in xi)
+    p1 = (c - ch, -b * (sn + sh), -b**2 * (c + ch), b**3 * (sn - sh))
+    p2 = (sn - sh, b * (c - ch), -b**2 * (sn + sh), -b**3 * (c + ch))
+    r1 = [p[2] - b4 * (s * p[0] + j * p[1]) for p in (p1, p2)]
+    r2 = [p[3] + b4 * (a * p[0] + s * p[1]) for p in (p1, p2)]
+    scale1 = np.abs(r1[1]) / (b**2 * ch * (1.0 + b**2 * abs(s) + b**3 * j))
+    scale2 = np.abs(r2[1]) / (b**3 * ch * (1.0 + b * a + b**2 * abs(s)))
+    return np.where(scale1 >= scale2, r1[0] / r1[1], r2[0] / r2[1])
 
 
 @dataclass(frozen=True)
@@ -120,11 +293,19 @@ class ModalConstants:
     C, D : ndarray, shape (N,)
         :math:`\\int X_i\\,dx` (m) and :math:`\\int xX_i\\,dx` (m^2).
     m : ndarray, shape (N, N)
-        :math:`\\int X_iX_j\\,dx` (m).
+        :math:`\\int X_iX_j\\,dx` (m); full for ``loaded`` shapes.
     k_star : ndarray, shape (N, N)
-        :math:`\\int X_i''X_j''\\,dx` (1/m^3).
+        :math:`\\int X_i''X_j''\\,dx` (1/m^3); full for ``loaded`` shapes.
     length : float
         Beam length, m.
+    sigma : ndarray, shape (N,), optional
+        :math:`\\sigma_i` of eq. (5); None: the clamped-free values of ``beta_l``.
+    shape : str
+        ``"clamped_free"`` or ``"loaded"`` (a key of :data:`MODE_SHAPES`).
+    tip_load : TipLoad, optional
+        ``loaded``: the load the shapes carry.
+    mass_per_length : float, optional
+        ``loaded``: :math:`\\mu = \\rho A` the shapes were computed with, kg/m.
     """
 
     beta_l: np.ndarray
@@ -134,15 +315,29 @@ class ModalConstants:
     m: np.ndarray
     k_star: np.ndarray
     length: float
+    sigma: np.ndarray | None = None
+    shape: str = "clamped_free"
+    tip_load: TipLoad | None = None
+    mass_per_length: float | None = None
 
     @property
     def n_modes(self) -> int:
         return len(self.beta_l)
 
+    def shape_values(self, x, derivative: int = 0) -> np.ndarray:
+        """:math:`X_i^{(d)}(x)` of every mode, shape (N, len(x)) (units as :func:`mode_shape`)."""
+        sig = [None] * self.n_modes if self.sigma is None else list(self.sigma)
+        return np.array([mode_shape(x, b, self.length, derivative, sg) for b, sg in zip(self.beta_l, sig)])
+
+    @property
+    def X_slope(self) -> np.ndarray:
+        """Tip slopes :math:`X_i'(l)` (1/m), shape (N,)."""
+        return np.array([float(v) for v in self.shape_values(self.length, 1)])
+
     def weighted_slope_products(self, weight) -> np.ndarray:
         """Return :math:`\\int_0^l w(x) X_i'(x) X_j'(x)\\,dx` for a weight function ``w``."""
         x, wq = _gauss(self.length)
-        d1 = np.array([mode_shape(x, b, self.length, 1) for b in self.beta_l])
+        d1 = self.shape_values(x, 1)
         return np.einsum("ik,jk,k->ij", d1, d1, wq * weight(x))
 
 
@@ -151,9 +346,43 @@ def _gauss(length: float):
     return 0.5 * length * (u + 1.0), 0.5 * length * w
 
 
+def _clamped_free_basis(length, n_modes, tip_load, mass_per_length):
+    """``clamped_free``: the roots of cos(b) cosh(b) = -1 and eq. (5)'s own sigma (None)."""
+    return clamped_free_roots(n_modes), None
+
+
+def _loaded_basis(length, n_modes, tip_load, mass_per_length):
+    """``loaded``: the roots of the loaded beam's frequency equation and their sigma (None if unloaded)."""
+    if tip_load.is_zero:  # no load: the clamped-free shapes, computed by the same code
+        return clamped_free_roots(n_modes), None
+    a, s, j = tip_load.ratios(mass_per_length, length)
+    bl = loaded_roots(n_modes, a, s, j)
+    return bl, loaded_sigma(bl, a, s, j)
+
+
+#: ``modes.shape`` -> function (length, n_modes, tip_load, mass_per_length) -> (beta_l, sigma or None)
+MODE_SHAPES = {"clamped_free": _clamped_free_basis, "loaded": _loaded_basis}
+
+
+def _check_load(tip_load, mass_per_length, where):
+    """Reject a tip load that is not a physical rigid body, or a missing mass per length."""
+    if not isinstance(tip_load, TipLoad):
+        raise ConfigError(f"{where}: expected a TipLoad for shape 'loaded'; got {tip_load!r}")
+    vals = (tip_load.mass, tip_load.first_moment, tip_load.inertia)
+    if not all(np.isfinite(v) for v in vals) or tip_load.mass < 0 or tip_load.inertia < 0:
+        raise ConfigError(f"{where}: expected a tip load with finite mass >= 0 kg and inertia >= 0 kg m^2; got {tip_load}")
+    if tip_load.first_moment**2 > tip_load.mass * tip_load.inertia * (1.0 + LOAD_RTOL):
+        raise ConfigError(
+            f"{where}: expected a rigid tip load (first_moment^2 <= mass * inertia about the tip); got {tip_load}"
+        )
+    if mass_per_length is None or not np.isfinite(mass_per_length) or mass_per_length <= 0:
+        raise ConfigError(f"{where}: expected a mass per length rho A > 0 kg/m for shape 'loaded'; got {mass_per_length!r}")
+
+
 def modal_constants(length: float, n_modes: int = 1, beta_l=None, *, check_roots: bool = False,
-                    source: str | None = None, key: str = "beta_l") -> ModalConstants:
-    """Compute the modal constants of a clamped-free beam.
+                    source: str | None = None, key: str = "beta_l", shape: str = "clamped_free",
+                    tip_load: TipLoad | None = None, mass_per_length: float | None = None) -> ModalConstants:
+    """Compute the modal constants of a clamped beam, free (eq. 5) or carrying a tip load.
 
     Parameters
     ----------
@@ -162,15 +391,22 @@ def modal_constants(length: float, n_modes: int = 1, beta_l=None, *, check_roots
     n_modes : int
         Number of assumed modes N >= 1.
     beta_l : sequence of float, optional
-        Values of :math:`\\beta_i l` to use (both papers used 1.875 for mode 1).
-        When omitted, the exact roots of :math:`\\cos\\beta\\cosh\\beta=-1` are used.
+        ``clamped_free`` only: values of :math:`\\beta_i l` to use (both papers used 1.875 for
+        mode 1).  When omitted, the exact roots of :math:`\\cos\\beta\\cosh\\beta=-1` are used.
     check_roots : bool
-        Also require every :math:`\\beta_i l` to lie within a relative :data:`ROOT_RTOL`
-        of a root of :math:`\\cos\\beta\\cosh\\beta=-1` (arm-file key ``modes.check_roots``).
+        ``clamped_free`` only: also require every :math:`\\beta_i l` to lie within a relative
+        :data:`ROOT_RTOL` of a root of :math:`\\cos\\beta\\cosh\\beta=-1` (arm-file key
+        ``modes.check_roots``).
     source, key : str, optional
         The file and the key path of ``beta_l`` in it, for messages
         (``"config/arms/a.yaml: modes.beta_l: expected ...; got ..."``); without
         ``source`` the messages name the argument.
+    shape : {"clamped_free", "loaded"}
+        The family of shapes (:data:`MODE_SHAPES`, arm-file key ``modes.shape``).
+    tip_load : TipLoad
+        ``loaded``: the rigid load at the tip.
+    mass_per_length : float
+        ``loaded``: :math:`\\mu = \\rho A`, kg/m.
 
     Returns
     -------
@@ -183,12 +419,32 @@ def modal_constants(length: float, n_modes: int = 1, beta_l=None, *, check_roots
         entries, two entries are equal within a relative :data:`BETA_L_SEPARATION`, the modal
         mass matrix :math:`m_{ij}` is not positive definite (smallest / largest eigenvalue
         below :data:`MASS_EIGENVALUE_RATIO`) or, with ``check_roots``, an entry is not close
-        to a root.
+        to a root; with ``shape="loaded"``, if ``beta_l`` is given or ``check_roots`` is true
+        (the loaded beam's :math:`\\beta_i l` are the roots of its own frequency equation),
+        or the load is not a rigid body (negative mass or inertia, :math:`s_t^2 > m_tJ_t`).
     """
     if not np.isfinite(length) or length <= 0:
         raise ConfigError(f"`length` must be a finite number > 0 m; got {length!r}")
     where = f"{source}: {key}" if source is not None else f"`{key}`"
-    if beta_l is None:
+    if shape not in MODE_SHAPES:
+        raise ConfigError(f"{_sibling(source, key, 'shape')}: expected one of {sorted(MODE_SHAPES)}; got {shape!r}")
+    sigma = None
+    if shape != "clamped_free":
+        if beta_l is not None:
+            raise ConfigError(
+                f"{where}: expected no beta_l with {_sibling(None, key, 'shape')} {shape!r} (its beta_i l are the "
+                f"roots of the loaded beam's frequency equation, computed from the tip load; give beta_l only "
+                f"with shape 'clamped_free'); got {np.asarray(beta_l, dtype=float).ravel().tolist()!r}"
+            )
+        if check_roots:
+            raise ConfigError(
+                f"{_sibling(source, key, 'check_roots')}: expected false with {_sibling(None, key, 'shape')} "
+                f"{shape!r} (its roots are computed exactly; check_roots checks given beta_l against the "
+                f"clamped-free roots); got true"
+            )
+        _check_load(tip_load, mass_per_length, _sibling(source, key, "shape"))
+        bl, sigma = MODE_SHAPES[shape](float(length), int(n_modes), tip_load, float(mass_per_length))
+    elif beta_l is None:
         bl = clamped_free_roots(n_modes)
     else:
         bl = np.asarray(beta_l, dtype=float).ravel()
@@ -201,13 +457,15 @@ def modal_constants(length: float, n_modes: int = 1, beta_l=None, *, check_roots
         if check_roots:
             flag = f"{key.rpartition('.')[0]}.check_roots" if "." in key else "check_roots"
             _check_roots(bl, where, flag)
+    sig = [None] * len(bl) if sigma is None else list(sigma)
     x, wq = _gauss(length)
     with np.errstate(over="ignore", invalid="ignore"):  # huge beta_l: reported below, not warned
-        X = np.array([mode_shape(x, b, length, 0) for b in bl])
-        X2 = np.array([mode_shape(x, b, length, 2) for b in bl])
-        X_tip = np.array([float(mode_shape(length, b, length, 0)) for b in bl])
+        X = np.array([mode_shape(x, b, length, 0, sg) for b, sg in zip(bl, sig)])
+        X2 = np.array([mode_shape(x, b, length, 2, sg) for b, sg in zip(bl, sig)])
+        X_tip = np.array([float(mode_shape(length, b, length, 0, sg)) for b, sg in zip(bl, sig)])
     m = np.einsum("ik,jk,k->ij", X, X, wq)
     _check_mass(m, bl, where)
+    loaded = shape != "clamped_free"
     return ModalConstants(
         beta_l=bl,
         X_tip=X_tip,
@@ -216,7 +474,19 @@ def modal_constants(length: float, n_modes: int = 1, beta_l=None, *, check_roots
         m=m,
         k_star=np.einsum("ik,jk,k->ij", X2, X2, wq),
         length=float(length),
+        sigma=sigma,
+        shape=shape,
+        tip_load=tip_load if loaded else None,
+        mass_per_length=float(mass_per_length) if loaded else None,
     )
+
+
+def _sibling(source, key: str, name: str) -> str:
+    """The key path of ``name`` next to ``key`` (``modes.beta_l`` -> ``modes.shape``), with the file if given."""
+    path = f"{key.rpartition('.')[0]}.{name}" if "." in key else name
+    if source is None:
+        return path if "." in key else f"`{path}`"
+    return f"{source}: {path}"
 
 
 def _check_distinct(bl: np.ndarray, where: str) -> None:
