@@ -10,7 +10,7 @@ min_version("9.0")
 
 # The default studies are read only when no config file names studies: a `configfile:` directive
 # would be merged with the user's --configfile, scheduling the papers' studies as well.
-if "studies" not in config:
+if "studies" not in config and "sweeps" not in config:
 
     configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
@@ -26,6 +26,7 @@ include: "workflow/rules/maps.smk"
 include: "workflow/rules/verification.smk"
 include: "workflow/rules/fidelity.smk"
 include: "workflow/rules/design.smk"
+include: "workflow/rules/sweeps.smk"
 
 
 rule all:
@@ -33,4 +34,5 @@ rule all:
     input:
         all_targets(),
         design_targets(),
-        rules.summary.output,
+        rules.summary.output if STUDIES else [],
+        sweep_targets(),

@@ -21,7 +21,7 @@ from .tables import TABLE_KINDS
 from .targets import resolve_target
 from .validation import validate
 
-__all__ = ["check_config", "resolve_study", "resolve_schedule", "resolve_robustness", "schedule_omegas",
+__all__ = ["check_config", "check_sweeps", "resolve_study", "resolve_schedule", "resolve_robustness", "schedule_omegas",
            "case_omega", "TABLE_KINDS", "FIGURE_KINDS", "DESIGN_TABLES"]
 
 #: table names the workflow writes itself (results/tables/<name>.parquet)
@@ -180,6 +180,19 @@ def _schema_path(root) -> Path:
     return Path(root) / "workflow" / "schemas" / "config.schema.yaml"
 
 
+def check_sweeps(config: dict, source: str = "config/config.yaml", root=".") -> dict:
+    """Resolve and check every sweep of a configuration (after :func:`check_config`); ``{name: Sweep}``.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source``, the key path (``sweeps.<name>....``), the expected and the actual value.
+    """
+    from .sweeps import resolve_sweep
+
+    return {name: resolve_sweep(name, spec, source, root) for name, spec in (config.get("sweeps") or {}).items()}
+
+
 def check_config(config: dict, source: str = "config/config.yaml", root=".") -> dict:
     """Validate a study configuration and every arm it names; return ``{study: arm}``.
 
@@ -192,7 +205,7 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
     validate(config, schema, source)
     arms = {}
     table_names, figure_names = {}, {}
-    for sid, study in config["studies"].items():
+    for sid, study in config.get("studies", {}).items():
         where = f"studies.{sid}"
         arm_path = Path(root) / study["arm"]
         if not arm_path.is_file():

@@ -223,28 +223,32 @@ class SampledArmsSystem:
     def _parts(self, t):
         """:math:`M_L^{-1}, C_L, K_L` of the entries' arms, (nt, B, n, n).
 
-        Computed for the arms of this (sub)system only and kept for the last few
-        (time grid, entries) pairs: the engine asks for the same grid of the same
-        entries several times (stiffness rule, Magnus nodes, trace).
+        Each arm's matrices on a time grid are computed once and kept for the last few grids (the
+        engine asks for the same grid of the same or of other entries several times: stiffness
+        rule, Magnus nodes, trace, error estimate).
         """
         t = np.asarray(t, dtype=float)
-        key = (t.size, t.tobytes(), self.arm_index.tobytes())
-        hit = self._cache.get(key)
-        if hit is None:
-            used, pos = np.unique(self.arm_index, return_inverse=True)
-            n = self.kp.shape[-1]
-            M, C, K = (np.empty((t.size, used.size, n, n)) for _ in range(3))
-            for i, a in enumerate(used):
-                M[:, i], C[:, i], K[:, i] = self.arms[a].linear_matrices(t, self.omega)[:3]
-            if np.array_equal(np.broadcast_to(M[:1], M.shape), M):  # M_L constant over the period (single-link)
-                Minv = np.broadcast_to(np.linalg.inv(M[:1]), M.shape)
-            else:
-                Minv = np.linalg.inv(M)
-            hit = (Minv[:, pos], C[:, pos], K[:, pos])
+        gkey = (t.size, t.tobytes())
+        per_arm = self._cache.get(gkey)
+        if per_arm is None:
             while len(self._cache) >= _GRIDS_KEPT:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[key] = hit
-        return hit
+            per_arm = self._cache[gkey] = {}
+        used, pos = np.unique(self.arm_index, return_inverse=True)
+        for a in used.tolist():
+            if a not in per_arm:
+                M, C, K = self.arms[a].linear_matrices(t, self.omega)[:3]
+                if np.array_equal(np.broadcast_to(M[:1], M.shape), M):  # M_L constant over the period (single-link)
+                    Minv = np.broadcast_to(np.linalg.inv(M[:1]), M.shape)
+                else:
+                    Minv = np.linalg.inv(M)
+                per_arm[a] = (Minv, C, K)
+        if used.size == 1:
+            Minv, C, K = per_arm[int(used[0])]
+            b = self.arm_index.size
+            return tuple(np.broadcast_to(x[:, None], (x.shape[0], b) + x.shape[1:]) for x in (Minv, C, K))
+        stack = [np.stack([per_arm[a][i] for a in used.tolist()], axis=1) for i in range(3)]
+        return tuple(s[:, pos] for s in stack)
 
     def P(self, t):
         Minv, C, K = self._parts(t)

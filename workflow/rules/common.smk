@@ -30,14 +30,32 @@ for _sid, _study in config.get("studies", {}).items() if isinstance(config.get("
     if isinstance(_study, dict) and isinstance(_study.get("arm"), str):
         _study["arm"] = str(_arm_path(_study["arm"]))
 
+for _name, _swp in config.get("sweeps", {}).items() if isinstance(config.get("sweeps"), dict) else []:
+    if isinstance(_swp, dict) and isinstance(_swp.get("arm"), str):
+        _swp["arm"] = str(_arm_path(_swp["arm"]))
+
 try:
     ARMS = fcfg.check_config(config, source=_SOURCES, root=_ROOT)
+    SWEEPS = fcfg.check_sweeps(config, source=_SOURCES, root=_ROOT)
 except ConfigError as _err:
     sys.stderr.write(f"flexstudy: invalid configuration: {_err}\n")
     sys.exit(1)
 
 validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.yaml"))
-STUDIES = config["studies"]
+STUDIES = config.get("studies", {})
+if SWEEPS:
+    import flexstudy.sweeps as fsw
+
+    SWEEP_BLOCKS = {_n: fsw.sweep_blocks(_s) for _n, _s in SWEEPS.items()}
+    SWEEP_SETTINGS = {_n: fsw.settings_hash(_s) for _n, _s in SWEEPS.items()}
+else:
+    SWEEP_BLOCKS, SWEEP_SETTINGS = {}, {}
+
+
+def sweep_figure_specs(name):
+    import flexstudy.sweeps as fsw
+
+    return fsw.figure_specs(SWEEPS[name])
 
 
 

@@ -3,14 +3,168 @@ title: flexstudy study configuration
 description: Studies of the pipeline; each names an arm file, Taguchi settings, Omega cases, tables and figures.
 type: object
 additionalProperties: false
-required: [studies]
+anyOf:
+  - required: [studies]
+  - required: [sweeps]
 properties:
   studies:
     type: object
     minProperties: 1
     propertyNames: {pattern: "^[a-z0-9_]+$"}
     additionalProperties: {$ref: "#/$defs/study"}
+  sweeps:
+    type: object
+    minProperties: 1
+    description: "Design-space sweeps (docs/sweeps.md): points over arm parameters, Omega and the target; one job per block."
+    propertyNames: {pattern: "^[a-z0-9_]+$"}
+    additionalProperties: {$ref: "#/$defs/sweep"}
 $defs:
+  gain_set:
+    type: object
+    minProperties: 2
+    maxProperties: 8
+    propertyNames: {pattern: "^k[pd][0-9]+$"}
+    additionalProperties: {type: number, exclusiveMinimum: 0}
+  gain_box:
+    type: object
+    minProperties: 2
+    maxProperties: 8
+    propertyNames: {pattern: "^k[pd][0-9]+$"}
+    additionalProperties: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}
+  sweep_axis:
+    type: object
+    additionalProperties: false
+    description: "`values: [...]`, or `range: [a, b]` with `points: n` (grid), or `range` / `relative` alone (sampled)."
+    properties:
+      values: {type: array, items: {type: number}}
+      range: {type: array, minItems: 2, maxItems: 2, items: {type: number}}
+      points: {type: integer, minimum: 1, maximum: 100000}
+      relative: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      scale: {enum: [linear, log]}
+  sweep:
+    type: object
+    additionalProperties: false
+    required: [arm, axes, analyses]
+    properties:
+      arm: {type: string, description: "Arm file."}
+      description: {type: string}
+      axes:
+        type: object
+        minProperties: 1
+        description: "Axis name -> values: a parameter key path of the arm file (`length`, `parameters.length`, `chain[1].body.payload.mass`), `omega_over_pi`, `omega`, `rho_d` or `decay_rate`."
+        additionalProperties: {$ref: "#/$defs/sweep_axis"}
+      omega_over_pi: {type: number, exclusiveMinimum: 0, description: "Fixed Omega / pi of a sweep without an Omega axis."}
+      omega: {type: number, exclusiveMinimum: 0, description: "Fixed Omega (rad/s) of a sweep without an Omega axis."}
+      target:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        maxProperties: 1
+        properties:
+          rho_d: {$ref: "#/$defs/rho_d"}
+          decay_rate: {$ref: "#/$defs/decay_rate"}
+      points:
+        oneOf:
+          - const: grid
+          - type: object
+            additionalProperties: false
+            required: [sample, n]
+            properties:
+              sample: {enum: [sobol, lhs, saltelli]}
+              n: {type: integer, minimum: 1, maximum: 10000000}
+              seed: {type: integer, minimum: 0}
+      analyses:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          design:
+            type: object
+            additionalProperties: false
+            required: [reference, box]
+            properties:
+              reference: {$ref: "#/$defs/gain_set"}
+              box: {$ref: "#/$defs/gain_box"}
+              tol: {type: number, exclusiveMinimum: 0, maximum: 0.1}
+              xtol: {type: number, exclusiveMinimum: 0, maximum: 0.1}
+              max_iter: {type: integer, minimum: 1, maximum: 1000}
+          fastest:
+            type: object
+            additionalProperties: false
+            required: [box]
+            properties:
+              box: {$ref: "#/$defs/gain_box"}
+              reference: {$ref: "#/$defs/gain_set"}
+              candidates: {type: integer, minimum: 0, maximum: 4096}
+              starts: {type: integer, minimum: 1, maximum: 64}
+              maxiter: {type: integer, minimum: 0, maximum: 1000}
+              xtol: {type: number, exclusiveMinimum: 0}
+              seed: {type: integer, minimum: 0}
+          evaluate:
+            type: object
+            additionalProperties: false
+            description: "Fixed gains: `gains`, or a paper's design (`paper` of flexstudy.papers.reference and its `case`)."
+            oneOf:
+              - required: [gains]
+              - required: [paper, case]
+            properties:
+              gains: {$ref: "#/$defs/gain_set"}
+              paper: {type: string}
+              case: {type: string}
+      efforts:
+        type: object
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean}
+          points: {type: integer, minimum: 3, maximum: 100000}
+          substeps: {type: integer, minimum: 1, maximum: 4096}
+      engine:
+        type: object
+        additionalProperties: false
+        properties:
+          tol: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+      block:
+        type: object
+        description: "Tile size (values per block) per grid axis; `sample`: sample points per block."
+        additionalProperties: {type: integer, minimum: 1}
+      allow_large: {type: boolean}
+      figures:
+        type: object
+        propertyNames: {pattern: "^[a-z0-9_]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [analysis, x, y, color]
+          properties:
+            analysis: {enum: [design, fastest, evaluate]}
+            x: {type: string}
+            y: {type: string}
+            color: {type: string}
+            facet: {type: string}
+            fixed: {type: object, additionalProperties: {type: number}}
+            log_color: {type: boolean}
+            caption: {type: string}
+      readings:
+        type: object
+        propertyNames: {pattern: "^[a-z0-9_]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [analysis, largest]
+          properties:
+            analysis: {enum: [design, fastest, evaluate]}
+            largest: {type: string, description: "The axis whose largest feasible value is read, per combination of the other axes."}
+            limits: {type: object, description: "Column -> upper bound a feasible point must also respect (e.g. peak_force1: 50).", additionalProperties: {type: number}}
+            caption: {type: string}
+      sensitivity:
+        type: object
+        additionalProperties: false
+        required: [analysis, outputs]
+        properties:
+          analysis: {enum: [fastest, evaluate, design]}
+          outputs: {type: array, minItems: 1, items: {enum: [rho_max, decay_rate, rho_min, decay_rate_min]}}
+          resamples: {type: integer, minimum: 10, maximum: 100000}
+          confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
   id:
     type: string
     pattern: "^[a-z0-9_]+$"

@@ -1,0 +1,126 @@
+"""Figures of a design-space sweep: heatmaps over two axes with the feasibility boundary and sigma contours,
+and the Sobol' indices as bars."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from .style import style_context
+
+
+__all__ = ["fig_sweep_heatmap", "fig_sensitivity"]
+
+_LABELS = {"length": "link length l (m)", "payload_mass": "payload m_E (kg)", "omega_over_pi": "Ω/π",
+           "kp1": "k_p1", "kd1": "k_d1", "kp2": "k_p2", "kd2": "k_d2", "rho_max": "|ρ|max", "rho_min": "ρ_min",
+           "decay_rate": "σ (1/s)", "decay_rate_min": "σ_min (1/s)", "peak_force1": "peak |τ1|",
+           "peak_force_error1": "peak |τ1 − τ1^R|", "peak_tip_deflection": "peak |w_E| (m)"}
+
+
+def _label(c: str) -> str:
+    return _LABELS.get(c, c)
+
+
+def _edges(v):
+    v = np.asarray(v, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = None,
+                      title: str = "", log_color: bool = False, sigma: str | None = "decay_rate_min") -> Figure:
+    """One panel per value of ``facet``: ``color`` over the (x, y) grid of converged points; infeasible
+    (not converged) cells hatched grey, the feasibility boundary drawn black, sigma contours white.
+
+    ``df`` holds one analysis and exactly one row per (facet, x, y) cell.
+    """
+    facets = sorted(df[facet].unique()) if facet else [None]
+    n = len(facets)
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(3.6 * cols + 0.8, 3.0 * rows + 0.9))
+    axs = fig.subplots(rows, cols, squeeze=False)
+    ok_all = df[df["converged"].astype(bool)][color].to_numpy(dtype=float)
+    ok_all = ok_all[np.isfinite(ok_all)]
+    if log_color:
+        ok_all = ok_all[ok_all > 0]
+    vmin, vmax = (float(ok_all.min()), float(ok_all.max())) if ok_all.size else (0.0, 1.0)
+    from matplotlib.colors import LogNorm, Normalize
+
+    norm = LogNorm(vmin, vmax) if log_color and vmin > 0 else Normalize(vmin, vmax)
+    mesh = None
+    for k, fv in enumerate(facets):
+        ax = axs[k // cols, k % cols]
+        sub = df if fv is None else df[df[facet] == fv]
+        xs, ys = np.sort(sub[x].unique()), np.sort(sub[y].unique())
+        piv = sub.pivot_table(index=y, columns=x, values=color, aggfunc="first").reindex(index=ys, columns=xs)
+        conv = sub.pivot_table(index=y, columns=x, values="converged", aggfunc="first").reindex(index=ys, columns=xs)
+        C = piv.to_numpy(dtype=float)
+        F = conv.to_numpy(dtype=float)
+        Cm = np.ma.masked_where(~(F > 0.5) | ~np.isfinite(C), C)
+        ax.pcolormesh(_edges(xs), _edges(ys), np.where(F > 0.5, np.nan, 1.0), cmap="Greys", vmin=0, vmax=3,
+                      shading="flat")
+        mesh = ax.pcolormesh(_edges(xs), _edges(ys), Cm, cmap="viridis", norm=norm, shading="flat")
+        if xs.size > 1 and ys.size > 1:
+            if np.any(F > 0.5) and np.any(F < 0.5):
+                ax.contour(xs, ys, F, levels=[0.5], colors="k", linewidths=1.4)
+            if sigma and sigma in sub.columns and sub[sigma].notna().all():
+                S = sub.pivot_table(index=y, columns=x, values=sigma, aggfunc="first").reindex(index=ys, columns=xs)
+                S = S.to_numpy(dtype=float)
+                if np.ptp(S) > 0:
+                    cs = ax.contour(xs, ys, S, levels=6, colors="w", linewidths=0.8)
+                    ax.clabel(cs, fontsize=6, fmt="%.3g")
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(y))
+        if fv is not None:
+            ax.set_title(f"{_label(facet)} = {fv:g}", fontsize=9)
+    for k in range(n, rows * cols):
+        axs[k // cols, k % cols].set_visible(False)
+    if mesh is not None:
+        cb = fig.colorbar(mesh, ax=axs.ravel().tolist(), shrink=0.9)
+        cb.set_label(_label(color))
+    note = "grey: target not met / unstable; black line: feasibility boundary"
+    if sigma:
+        note += f"; white: {_label(sigma)} contours"
+    fig.suptitle(f"{title}\n{note}" if title else note, fontsize=9)
+    return fig
+
+
+def _sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
+    """Bars of the first-order (S1) and total (ST) Sobol' indices per parameter, one panel per output,
+    with the confidence half-widths as error bars."""
+    outs = list(dict.fromkeys(table["output"]))
+    fig = Figure(figsize=(4.2 * len(outs) + 0.6, 3.4))
+    axs = fig.subplots(1, len(outs), squeeze=False)[0]
+    for ax, out in zip(axs, outs):
+        t = table[table["output"] == out]
+        x = np.arange(len(t))
+        ax.bar(x - 0.18, t["S1"], 0.36, yerr=t["S1_conf"], capsize=2, label="first order S1")
+        ax.bar(x + 0.18, t["ST"], 0.36, yerr=t["ST_conf"], capsize=2, label="total ST")
+        ax.set_xticks(x, [_label(p) for p in t["parameter"]], rotation=30, ha="right", fontsize=7)
+        ax.set_title(_label(out), fontsize=9)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_ylabel("Sobol' index")
+    axs[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def fig_sweep_heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = None, title: str = "",
+                      log_color: bool = False, sigma: str | None = "decay_rate_min") -> Figure:
+    """One panel per value of ``facet``: ``color`` over the (x, y) grid of converged points; cells that did not
+    converge grey, the feasibility boundary black, contours of ``sigma`` white (one row per cell of ``df``)."""
+    with style_context():
+        return _heatmap(df, x, y, color, facet, title, log_color, sigma)
+
+
+def fig_sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
+    """First-order and total Sobol' indices per parameter as bars with their confidence half-widths."""
+    with style_context():
+        return _sensitivity(table, title)

@@ -1,0 +1,21 @@
+"""One block of a design-space sweep: its points' analyses, one Parquet file per analysis (rule sweep_block_<sweep>)."""
+
+import time
+from pathlib import Path
+
+from flexstudy.io import setup_logging, write_parquet
+from flexstudy.sweep_compute import NULLABLE, compute_block
+from flexstudy.sweeps import resolve_sweep
+
+sm = snakemake  # noqa: F821  (injected by Snakemake)
+log = setup_logging(sm.log[0])
+t0 = time.perf_counter()
+sw = resolve_sweep(sm.params.sweep, dict(sm.params.spec), source="config", check=False)
+store = Path(sm.output[0]).parent.parent / "_store"
+res = compute_block(sw, list(sm.params.points), store=store, logger=log)
+meta = {"sweep": sw.name, "block": sm.wildcards.block, "points": len(sm.params.points), "computed": res["_computed"],
+        "settings": sm.params.settings}
+for an, path in zip(sw.analyses, sm.output):
+    write_parquet(res[an], path, metadata={**meta, "analysis": an}, allow_null=NULLABLE)
+log.info("block %s: %d points (%d computed, %d from the store) in %.2f s", sm.wildcards.block, len(sm.params.points),
+         res["_computed"], len(sm.params.points) - res["_computed"], time.perf_counter() - t0)

@@ -1,0 +1,22 @@
+"""Sobol' indices of a Saltelli-sampled sweep (rule sweep_sensitivity_<sweep>)."""
+
+from flexstudy.io import setup_logging, write_parquet, write_text
+from flexstudy.plots import save
+from flexstudy.plots.sweeps import fig_sensitivity
+from flexstudy.sweep_results import read_files, sobol_indices
+from flexstudy.sweeps import resolve_sweep, salib_problem
+
+sm = snakemake  # noqa: F821  (injected by Snakemake)
+log = setup_logging(sm.log[0])
+sw = resolve_sweep(sm.params.sweep, dict(sm.params.spec), source="config", check=False)
+spec = sw.sensitivity
+df = read_files(f"results/sweeps/{sw.name}", sm.input.blocks)
+df = df[df["analysis"] == spec["analysis"]]
+tab = sobol_indices(df, salib_problem(sw), spec["outputs"], resamples=spec.get("resamples", 1000),
+                    confidence=spec.get("confidence", 0.95), seed=sw.seed)
+write_parquet(tab, sm.output.table, metadata={"sweep": sw.name, "sensitivity": spec, "base_samples": sw.sample_n})
+write_text(f"Sobol' indices of {', '.join(spec['outputs'])} ({spec['analysis']}, Saltelli N = {sw.sample_n}, "
+           f"{len(df)} evaluations; conf: half-width of the {spec.get('confidence', 0.95):g} bootstrap interval)\n\n"
+           + tab.to_markdown(index=False, floatfmt=".4g") + "\n", sm.output.markdown)
+save(fig_sensitivity(tab, title=f"{sw.name}: Sobol' indices (Saltelli N = {sw.sample_n})"), sm.output.figure)
+log.info("Sobol' indices:\n%s", tab.to_string())
