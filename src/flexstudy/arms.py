@@ -14,7 +14,7 @@ import yaml
 
 from .errors import ConfigError
 from .models import MODEL_KINDS
-from .modes import modal_constants
+from .modes import TipLoad, modal_constants
 from .motion import HarmonicLaw
 from .validation import load_schema, validate
 
@@ -106,8 +106,13 @@ def arm_from_dict(data: dict, source: str = "<dict>"):
     if cls.kind == "tr_manipulator" and count != 1:
         raise ConfigError(f"{source}: modes.count: the T-R model supports exactly 1 assumed mode; got {count}")
     # repeated beta_l, a singular modal mass matrix, and (modes.check_roots) values off the roots
+    shape = modes.get("shape", "clamped_free")
+    load = {}
+    if shape == "loaded":  # the hand-written kinds carry a tip point mass (no rotary inertia)
+        load = {"tip_load": TipLoad(mass=float(params.get("payload_mass", 0.0))),
+                "mass_per_length": float(params["density"]) * float(params["area"])}
     mc = modal_constants(params["length"], count, beta_l, check_roots=bool(modes.get("check_roots", False)),
-                         source=source, key="modes.beta_l")
+                         source=source, key="modes.beta_l", shape=shape, **load)
     laws = [HarmonicLaw(float(m["offset"]), float(m["amplitude"]), m["waveform"]) for m in data["motion"]]
     options = {**OPTIONS_DEFAULTS, **data.get("options", {})} if cls.kind == "single_link" else {}
     return cls(name=data["name"], params=params, modes=mc, laws=laws, numerics=numerics, source=source,

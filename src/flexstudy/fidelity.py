@@ -74,12 +74,15 @@ UNITS = {"t": "s", "y1": "rad", "w_E": "m", "x_E": "m", "y_E": "m", "tau1": "N m
 def variant_data(data: dict, n_modes: int | None = None, options: dict | None = None) -> dict:
     """A copy of an arm file's content with ``n_modes`` assumed modes and the given ``options``.
 
-    The file's ``beta_l`` are kept for its first modes; added modes use the exact roots.
+    The file's ``beta_l`` are kept for its first modes; added modes use the exact roots
+    (``modes.shape: loaded``: only the count changes, the loaded roots are computed).
     """
     d = copy.deepcopy(data)
     modes = d.get("modes", {}) or {}
     count = int(modes.get("count", 1))
-    if n_modes is not None and int(n_modes) != count:
+    if n_modes is not None and int(n_modes) != count and modes.get("shape", "clamped_free") == "loaded":
+        d["modes"] = {**modes, "count": int(n_modes)}  # loaded shapes: the roots are computed, no beta_l
+    elif n_modes is not None and int(n_modes) != count:
         n = int(n_modes)
         roots = clamped_free_roots(n)
         given = modes.get("beta_l")

@@ -184,3 +184,36 @@ class ArmModel:
     def mode_tip_deflection(self, q):
         """Tip deflection :math:`w_E = \\sum_i X_i(l) q_{ei}` (m), shape (nt,)."""
         return np.asarray(q)[:, self.n_actuated :] @ self.modes.X_tip
+
+    def locked_frequencies(self, configuration=None) -> np.ndarray:
+        """Natural frequencies (rad/s) of the elastic coordinates with every joint locked, ascending.
+
+        :math:`\\sqrt{\\mathrm{eig}(K_{ee}, M_{ee})}` at :math:`q = (q_a, 0)`, :math:`\\dot q = 0`:
+        :math:`M_{ee}` the elastic block of :math:`M(q)`, :math:`K_{ee} = \\partial b_e/\\partial q_e`
+        the Hessian of the potential (central differences of :meth:`bias`, exact for the models'
+        potentials, which are at most quadratic in :math:`q_e`).  With gravity it includes the
+        second-order gravity terms; :mod:`flexstudy.fe_beam`, the reference, has none.
+
+        Parameters
+        ----------
+        configuration : sequence of float, optional
+            The joint coordinates (rad or m); default the motion offsets (the mean configuration).
+
+        Returns
+        -------
+        ndarray, shape (N,)
+        """
+        from scipy.linalg import eigh
+
+        a, n = self.n_actuated, self.n
+        qa = [law.offset for law in self.laws] if configuration is None else configuration
+        qa = np.asarray(qa, dtype=float).ravel()
+        if qa.size != a:
+            raise ConfigError(f"arm '{self.name}': `configuration`: expected {a} joint coordinate(s); got {qa.size}")
+        q = np.concatenate([qa, np.zeros(self.n_modes)])
+        h = 1e-6
+        steps = np.concatenate([q + h * e for e in np.eye(n)[a:]] + [q - h * e for e in np.eye(n)[a:]]).reshape(-1, n)
+        b = self.bias(steps, np.zeros_like(steps))[:, a:]
+        k = (b[: self.n_modes] - b[self.n_modes:]) / (2.0 * h)
+        m = self.mass(q[None])[0][a:, a:]
+        return np.sqrt(eigh(0.5 * (k + k.T), m, eigvals_only=True))

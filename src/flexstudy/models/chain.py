@@ -20,12 +20,12 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..modes import ModalConstants, mode_shape, modal_constants
+from ..modes import ModalConstants, TipLoad, clamped_free_sigma, modal_constants
 from ..motion import HarmonicLaw
 from .base import ArmModel
 from .symbolic import BodyStructure, LinkStructure, compile_chain, parameter_names
 
-__all__ = ["ChainArm", "ChainModalConstants", "chain_structure"]
+__all__ = ["ChainArm", "ChainModalConstants", "chain_structure", "outboard_load"]
 
 #: up to this many states, mass and bias run the scalar (math-module) code row by row: the
 #: nonlinear integrators evaluate 1-2 states per call, where numpy's per-operation overhead
@@ -37,8 +37,8 @@ _SCALAR_ROWS = 8
 class ChainModalConstants(ModalConstants):
     """The modal constants of all flexible bodies of a chain, concatenated mode by mode.
 
-    ``m`` and ``k_star`` are block diagonal; ``length`` (m) and ``body`` (the
-    1-based link index) have one entry per mode.
+    ``m`` and ``k_star`` are block diagonal; ``length`` (m), ``body`` (the
+    1-based link index) and ``sigma`` (None when every body is clamped-free) have one entry per mode.
     """
 
     body: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
@@ -66,6 +66,69 @@ def chain_structure(chain: list) -> tuple:
             ),
         ))
     return tuple(out)
+
+
+def outboard_load(chain: list, index: int, configuration) -> TipLoad:
+    """The rigid load at the tip of flexible body ``index``: everything outboard, joints locked.
+
+    Body ``index``'s own payload, and every later hub, body and payload, in the configuration
+    ``configuration`` of the later joints, the flexible bodies undeformed (line masses
+    :math:`\\mu l`, as in the chain model), summed about the tip of body ``index`` in its axes.
+
+    Parameters
+    ----------
+    chain : list of dict
+        The validated ``chain`` entries.
+    index : int
+        0-based link index of a flexible body.
+    configuration : sequence of float
+        The coordinates of the joints after it (rad or m), ``len(chain) - index - 1`` values.
+
+    Returns
+    -------
+    TipLoad
+        Mass (kg), first moment along the tip's axis (kg m) and inertia about the tip (kg m^2);
+        the first moment normal to the axis is dropped (see :class:`~flexstudy.modes.TipLoad`).
+    """
+    total = {"m": 0.0, "s": np.zeros(2), "J": 0.0}
+
+    def add(mass, at, inertia=0.0):
+        total["m"] += mass
+        total["s"] = total["s"] + mass * at
+        total["J"] += inertia + mass * float(at @ at)
+
+    p, phi = np.zeros(2), 0.0
+    pay = chain[index]["body"].get("payload", {})
+    add(float(pay.get("mass", 0.0)), p, float(pay.get("inertia", 0.0)))
+    for link, q in zip(chain[index + 1:], np.asarray(configuration, dtype=float)):
+        j, b = link["joint"], link["body"]
+        if j["type"] == "revolute":
+            phi += q
+        else:
+            d = np.asarray(j["direction"], dtype=float)
+            p = p + _rot(phi) @ (d / np.hypot(*d)) * q
+        R = _rot(phi)
+        hub = b.get("hub", {})
+        add(float(hub.get("mass", 0.0)), p, float(hub.get("inertia", 0.0)))
+        if b["kind"] == "rigid":
+            length = float(b["length"])
+            com = np.asarray(b.get("com", [0.5 * length, 0.0]), dtype=float)
+            add(float(b["mass"]), p + R @ com, float(b.get("inertia", 0.0)))
+            end = length
+        else:
+            length, r = float(b["length"]), float(hub.get("radius", 0.0))
+            mass = float(b["density"]) * float(b["area"]) * length
+            add(mass, p + R @ np.array([r + 0.5 * length, 0.0]), mass * length**2 / 12.0)
+            end = r + length
+        p = p + R @ np.array([end, 0.0])
+        pay = b.get("payload", {})
+        add(float(pay.get("mass", 0.0)), p, float(pay.get("inertia", 0.0)))
+    return TipLoad(mass=total["m"], first_moment=float(total["s"][0]), inertia=total["J"])
+
+
+def _rot(phi: float) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, -s], [s, c]])
 
 
 def _check_chain(data: dict, source: str) -> None:
@@ -100,6 +163,19 @@ def _check_chain(data: dict, source: str) -> None:
                     f"{source}: chain[{k}].body.modes.beta_l: expected {md.get('count', 1)} value(s) "
                     f"(modes.count); got {len(bl)}"
                 )
+            conf = md.get("configuration")
+            if conf is not None:
+                if md.get("shape", "clamped_free") != "loaded":
+                    raise ConfigError(
+                        f"{source}: chain[{k}].body.modes.configuration: expected only with modes.shape "
+                        f"'loaded' (the configuration of the outboard load); got it with shape "
+                        f"{md.get('shape', 'clamped_free')!r}"
+                    )
+                if len(conf) != len(chain) - k - 1:
+                    raise ConfigError(
+                        f"{source}: chain[{k}].body.modes.configuration: expected {len(chain) - k - 1} value(s), "
+                        f"one per joint outboard of this body; got {len(conf)}"
+                    )
     names = [link["joint"].get("name", f"q_a{k + 1}") for k, link in enumerate(chain)]
     dup = sorted({x for x in names if names.count(x) > 1})
     if dup:
@@ -182,14 +258,20 @@ class ChainArm(ArmModel):
             else:
                 md = b.get("modes", {})
                 length = float(b["length"])
+                shape = md.get("shape", "clamped_free")
+                load = {}
+                if shape == "loaded":  # the outboard chain in the stated or the mean configuration, locked
+                    conf = md.get("configuration", [law["offset"] for law in data["motion"][k:]])
+                    load = {"tip_load": outboard_load(chain, k - 1, conf),
+                            "mass_per_length": float(b["density"]) * float(b["area"])}
                 mc = modal_constants(length, int(md.get("count", 1)), md.get("beta_l"),
                                      check_roots=bool(md.get("check_roots", False)), source=source,
-                                     key=f"chain[{k - 1}].body.modes.beta_l")
+                                     key=f"chain[{k - 1}].body.modes.beta_l", shape=shape, **load)
                 body_modes.append((k, mc))
                 params.update({f"mu_{k}": float(b["density"]) * float(b["area"]), f"l_{k}": length,
                                f"r_{k}": float(b.get("hub", {}).get("radius", 0.0)),
                                f"EI_{k}": float(b["youngs_modulus"]) * float(b["second_moment"])})
-                slope = np.array([float(mode_shape(length, bl, length, 1)) for bl in mc.beta_l])
+                slope = mc.X_slope
                 for i in range(mc.n_modes):
                     params.update({f"X_{k}_{i + 1}": mc.X_tip[i], f"Xp_{k}_{i + 1}": slope[i],
                                    f"C_{k}_{i + 1}": mc.C[i], f"D_{k}_{i + 1}": mc.D[i]})
@@ -224,13 +306,14 @@ class ChainArm(ArmModel):
 
     @property
     def body_modes(self) -> dict:
-        """``{link index (1-based): ModalConstants}`` of the flexible bodies."""
-        out = {}
-        for k, link in enumerate(self.chain, start=1):
-            b = link["body"]
-            if b["kind"] == "flexible":
-                md = b.get("modes", {})
-                out[k] = modal_constants(float(b["length"]), int(md.get("count", 1)), md.get("beta_l"))
+        """``{link index (1-based): ModalConstants}`` of the flexible bodies (split from :attr:`modes`)."""
+        md, out = self.modes, {}
+        for k in sorted(set(md.body.tolist())):
+            sel = np.flatnonzero(md.body == k)
+            blk = np.ix_(sel, sel)
+            out[k] = ModalConstants(beta_l=md.beta_l[sel], X_tip=md.X_tip[sel], C=md.C[sel], D=md.D[sel],
+                                    m=md.m[blk], k_star=md.k_star[blk], length=float(md.length[sel[0]]),
+                                    sigma=None if md.sigma is None else md.sigma[sel])
         return out
 
     def mass(self, q):
@@ -302,8 +385,11 @@ def _concat_modes(body_modes) -> ChainModalConstants:
     from scipy.linalg import block_diag
 
     cat = lambda f: np.concatenate([getattr(mc, f) for _, mc in body_modes])  # noqa: E731
+    sigma = None
+    if any(mc.sigma is not None for _, mc in body_modes):
+        sigma = np.concatenate([clamped_free_sigma(mc.beta_l) if mc.sigma is None else mc.sigma for _, mc in body_modes])
     return ChainModalConstants(
-        beta_l=cat("beta_l"), X_tip=cat("X_tip"), C=cat("C"), D=cat("D"),
+        beta_l=cat("beta_l"), X_tip=cat("X_tip"), C=cat("C"), D=cat("D"), sigma=sigma,
         m=block_diag(*[mc.m for _, mc in body_modes]), k_star=block_diag(*[mc.k_star for _, mc in body_modes]),
         length=np.concatenate([np.full(mc.n_modes, mc.length) for _, mc in body_modes]),
         body=np.concatenate([np.full(mc.n_modes, k, dtype=int) for k, mc in body_modes]),
