@@ -16,7 +16,7 @@ builds
   node (revolute) or are joined by a rigid offset (prismatic); the base node is clamped.
 
 The natural frequencies are the square roots of the generalized eigenvalues of (K, M)
-(:func:`scipy.linalg.eigh`).  Gravity plays no part (a locked chain under gravity is not at
+(:meth:`LockedChainFE.frequencies`).  Gravity plays no part (a locked chain under gravity is not at
 equilibrium about its undeformed shape).
 
 Examples
@@ -99,18 +99,23 @@ class LockedChainFE:
     def frequencies(self, n: int = 3) -> np.ndarray:
         """The ``n`` lowest natural frequencies, rad/s, ascending.
 
-        Solved as :math:`Mx = \\nu Kx` for the largest :math:`\\nu = 1/\\omega^2` (the clamped chain's K
-        is positive definite), after scaling both matrices to a unit mass diagonal: the lowest
-        :math:`\\omega^2` of :math:`Kx = \\omega^2Mx` would carry an absolute error of rounding times
-        the highest (axial and element-level) one, 1e-4 relative at 200 elements.
+        Shift-invert Lanczos about 0 (:func:`scipy.sparse.linalg.eigsh`, ``sigma=0``: the largest
+        :math:`1/\\omega^2` of :math:`K^{-1}M`, the clamped chain's K being positive definite), dense
+        :func:`scipy.linalg.eigh` for a model too small for it.  Solving :math:`Kx = \\omega^2Mx`
+        directly would give the lowest :math:`\\omega^2` an absolute error of rounding times the
+        highest (element-level) one, 1e-4 relative at 200 elements.
         """
-        from scipy.linalg import eigh
+        n = int(n)
+        if n + 1 >= self.K.shape[0]:
+            from scipy.linalg import eigh
 
-        d = 1.0 / np.sqrt(np.diag(self.M))
-        Ms, Ks = self.M * np.outer(d, d), self.K * np.outer(d, d)
-        size = Ms.shape[0]
-        nu = eigh(Ms, Ks, eigvals_only=True, subset_by_index=[size - int(n), size - 1])
-        return np.sqrt(1.0 / nu[::-1])
+            return np.sqrt(eigh(self.K, self.M, eigvals_only=True)[:n])
+        from scipy.sparse import csc_matrix
+        from scipy.sparse.linalg import eigsh
+
+        lam = eigsh(csc_matrix(self.K), k=n, M=csc_matrix(self.M), sigma=0.0, which="LM",
+                    return_eigenvectors=False, tol=0)
+        return np.sqrt(np.sort(lam))
 
 
 class _Assembly:
