@@ -68,8 +68,13 @@ sweeps:
       chain[1].body.payload.mass: {range: [0.0, 0.2], points: 9}   # kg
       omega_over_pi: {values: [1, 2]}
     target: {rho_d: 0.5}
+    # a chain monodromy costs ~30 x a single-link one: |rho|max to 1e-7, designs to 1e-5
+    engine: {tol: 1.0e-7}
     analyses:
       design:
+        # four gains: the reference set scaled by the common factor nearest to 1 that meets rho_d
+        rule: scale
+        tol: 1.0e-5
         reference: {kp1: 5.0, kp2: 3.0, kd1: 1.0, kd2: 0.5}
         box: {kp1: [0.1, 100.0], kp2: [0.05, 50.0], kd1: [0.01, 20.0], kd2: [0.005, 10.0]}
     efforts: {points: 101, substeps: 8}

@@ -349,6 +349,15 @@ def _balance(r: np.ndarray) -> np.ndarray:
     return np.ldexp(1.0, np.round(np.log2(d)).astype(int))  # exactly powers of two
 
 
+def balance_of(system) -> np.ndarray:
+    """The engine's diagonal scaling (powers of two) of ``system``: :math:`D` balancing the largest
+    :math:`|P_{ij}(t)|` over the period and the batch.  A system with a ``balance`` attribute (e.g.
+    :class:`flexstudy.robustness.SampledArmsSystem`) is scaled by that instead, so that an entry's result
+    does not depend on the other entries of its batch."""
+    ts = (np.arange(_SAMPLES) + 0.5) * float(system.period) / _SAMPLES
+    return _balance(np.abs(np.asarray(system.P(ts), dtype=float)).max(axis=(0, 1)))
+
+
 def _round_steps(n) -> np.ndarray:
     """Round up to the step grid c * 2^k, c in 8..15 (at most 12.5 % more; doubling stays on the grid)."""
     n = np.maximum(np.asarray(n, dtype=float), 8.0)
@@ -380,6 +389,10 @@ class _Engine:
             self._coef = aff.coef
             # unit coefficients: D does not depend on the batch (so it is cached with the pieces)
             self.d = _cached(aff, ("balance", _SAMPLES), lambda: _balance(np.abs(g).sum(axis=1).max(axis=0)))
+        elif getattr(system, "balance", None) is not None:
+            # the system's own scaling (powers of two): results then do not depend on the batch's content
+            self.d = np.asarray(system.balance, dtype=float)
+            self.m = self.d.size
         else:
             r = None
             for idx in self._chunks(np.arange(self.batch), 4096):
@@ -595,10 +608,13 @@ class _Engine:
                 tt, ww = grid()
                 return ww @ np.einsum("tkii->tk", np.asarray(self.aff.pieces(tt), dtype=float))
 
-            return self.aff.coef[idx] @ _cached(self.aff, ("trace", panels, t0, t1), integrals)
+            integ = _cached(self.aff, ("trace", panels, t0, t1), integrals)
+            return np.array([float(np.dot(c, integ)) for c in self.aff.coef[idx]])
         tt, ww = grid()
         sub = self.system.subset(idx)
-        return ww @ np.asarray(sub.trace(tt), dtype=float)
+        tr = np.asarray(sub.trace(tt), dtype=float)
+        # one dot product per entry (a matrix-vector product's rounding depends on the batch's shape)
+        return np.array([float(np.dot(ww, np.ascontiguousarray(tr[:, b]))) for b in range(tr.shape[1])])
 
 
 def _sorted_by_modulus(mult):
@@ -811,8 +827,13 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
                              f"{bad[:10].tolist()}); method={meth.name}, steps={np.unique(n1[bad]).tolist()}")
     phi = eng.unscale(phi)
     mult = _sorted_by_modulus(eig)  # the accepted matrices' eigenvalues (invariant under the scaling)
+    # the trace integral of each entry on a grid of its own steps (so an entry's Liouville residual does not
+    # depend on the other entries of its batch), entries with equal grids in one evaluation
     tint = np.empty(B)
-    tint[:] = eng.trace_integral(np.arange(B), int(np.clip(n1.max() // 4, 64, 1024)))  # one grid for the batch
+    panels = np.clip(n1 // 4, 64, 1024).astype(np.int64)
+    for pc in np.unique(panels):
+        idx = np.where(panels == pc)[0]
+        tint[idx] = eng.trace_integral(idx, int(pc))
     with np.errstate(over="ignore"):
         resid = np.abs(np.expm1(ld - tint))
     return FloquetResult(monodromy=phi, multipliers=mult, rho_max=np.abs(mult[:, 0]), error_estimate=est,

@@ -202,10 +202,12 @@ class SampledArmsSystem:
     kp, kd : ndarray, shape (B, n, n)
     """
 
-    def __init__(self, arms, omega, arm_index, kp, kd, _cache=None):
+    def __init__(self, arms, omega, arm_index, kp, kd, _cache=None, balance=None):
         self.arms, self.omega = list(arms), float(omega)
         self.arm_index, self.kp, self.kd = np.asarray(arm_index), kp, kd
         self._cache = {} if _cache is None else _cache
+        #: the engine's scaling; None: from the batch (:func:`flexstudy.floquet.balance_of`)
+        self.balance = balance
 
     @property
     def period(self) -> float:
@@ -218,7 +220,7 @@ class SampledArmsSystem:
     def subset(self, index):
         index = np.asarray(index)
         return SampledArmsSystem(self.arms, self.omega, self.arm_index[index], self.kp[index], self.kd[index],
-                                 self._cache)
+                                 self._cache, self.balance)
 
     def _parts(self, t):
         """:math:`M_L^{-1}, C_L, K_L` of the entries' arms, (nt, B, n, n).

@@ -92,11 +92,19 @@ def _arm_index(sw: Sweep, row: dict, arms: list, cache: dict) -> int:
 
 
 class _Engine:
-    """|rho|max of (arm, gains) pairs at one Omega, one batched engine call per request."""
+    """|rho|max of (arm, gains) pairs at one Omega, one batched engine call per request.
 
-    def __init__(self, arms, omega, names, tol):
+    The engine's scaling is that of the sweep's nominal arm (its file unchanged) at this Omega with
+    ``gains0``, the same for every block: a point's result does not depend on its block.
+    """
+
+    def __init__(self, arms, omega, names, tol, nominal, gains0):
+        from .floquet import balance_of
+        from .linsys import closed_loop
+
         self.arms, self.omega, self.names, self.tol = arms, float(omega), list(names), float(tol)
         self.calls = 0
+        self.balance = balance_of(closed_loop(nominal, self.omega, {g: [float(gains0[g])] for g in self.names}))
 
     def __call__(self, idx, X):
         """``idx`` (B,) arm indices, ``X`` (B, G) ln-gains -> rho_max, liouville residual, steps (B,)."""
@@ -105,7 +113,7 @@ class _Engine:
             return np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
         gains = {g: np.exp(X[:, i]) for i, g in enumerate(self.names)}
         kp, kd = self.arms[0].gain_matrices(gains)
-        sys = SampledArmsSystem(self.arms, self.omega, idx, kp, kd)
+        sys = SampledArmsSystem(self.arms, self.omega, idx, kp, kd, balance=self.balance)
         num = self.arms[0].numerics
         r = solve_floquet(sys, tol=self.tol, method=num["method"], theta=num["stiffness_theta"],
                           min_steps=num["min_steps"],
@@ -113,6 +121,17 @@ class _Engine:
         self.calls += 1
         return (np.asarray(r.rho_max, dtype=float), np.asarray(r.liouville_residual, dtype=float),
                 np.asarray(r.steps_used, dtype=int))
+
+
+def reference_gains(sw: Sweep) -> dict:
+    """The sweep's reference gain set: the design's reference, else the fastest search's, else the evaluated
+    gains, else the geometric centre of the first gain box."""
+    an = sw.analyses
+    for key, sub in (("design", "reference"), ("fastest", "reference"), ("evaluate", "gains")):
+        if key in an and sub in an[key]:
+            return dict(an[key][sub])
+    box = next(a["box"] for a in an.values() if "box" in a)
+    return {g: math.sqrt(lo * hi) for g, (lo, hi) in box.items()}
 
 
 def _probe(engine, idx, X, ln_rho_d):
@@ -204,6 +223,85 @@ def _design(engine, idx, rho_d, spec, rho_min=None):
             "evaluations": evals, "distance": np.linalg.norm(X - xref, axis=1), "on_bound": on_bound}
 
 
+def _design_scale(engine, idx, rho_d, spec, grid_points: int = 17, max_iter: int = 40):
+    """The ``scale`` rule: :math:`k = \lambda k_{\mathrm{ref}}` with the :math:`\lambda` nearest to 1 (in
+    :math:`|\ln\lambda|`) where :math:`|\rho|_{\max} = \rho_d`, inside the box.  A grid of
+    ``grid_points`` values of :math:`\ln\lambda` over the box brackets the roots; the bracket nearest to
+    :math:`\lambda = 1` is refined by the Illinois (modified regula falsi) method."""
+    names = engine.names
+    tol = float(spec.get("tol", DESIGN_DEFAULTS["tol"]))
+    lo = np.log([float(spec["box"][g][0]) for g in names])
+    hi = np.log([float(spec["box"][g][1]) for g in names])
+    xref = np.log([float(spec["reference"][g]) for g in names])
+    s_lo, s_hi = float(np.max(lo - xref)), float(np.min(hi - xref))
+    p = len(idx)
+    ln_rho_d = np.log(rho_d)
+    S = np.unique(np.concatenate([np.linspace(s_lo, s_hi, grid_points), [0.0]]))
+    m = S.size
+    rho, liou, steps = engine(np.repeat(idx, m), (xref[None, None, :] + S[None, :, None]).repeat(p, 0).reshape(-1, len(names)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        F = (np.log(rho) - np.repeat(ln_rho_d, m)).reshape(p, m)
+    F = np.where(np.isfinite(F), F, 50.0)  # not finite: far above the target
+    evals = np.full(p, m)
+    a = np.full(p, np.nan)
+    b = np.full(p, np.nan)
+    fa, fb = np.full(p, np.nan), np.full(p, np.nan)
+    for i in range(p):
+        ch = np.where(np.sign(F[i, :-1]) * np.sign(F[i, 1:]) <= 0)[0]
+        if ch.size:
+            j = ch[np.argmin(np.minimum(np.abs(S[ch]), np.abs(S[ch + 1])))]
+            a[i], b[i], fa[i], fb[i] = S[j], S[j + 1], F[i, j], F[i, j + 1]
+    ok = np.isfinite(a)
+    x = np.where(ok, 0.5 * (a + b), 0.0)
+    R = np.full(p, np.nan)
+    L = np.full(p, np.nan)
+    St = np.zeros(p, dtype=int)
+    it = np.zeros(p, dtype=int)
+    done = ~ok
+    side = np.zeros(p, dtype=int)
+    while not done.all():
+        act = np.where(~done)[0]
+        it[act] += 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = (a[act] * fb[act] - b[act] * fa[act]) / (fb[act] - fa[act])
+        c = np.where(np.isfinite(c) & (c > np.minimum(a[act], b[act])) & (c < np.maximum(a[act], b[act])), c,
+                     0.5 * (a[act] + b[act]))
+        r, li, st = engine(idx[act], xref[None, :] + c[:, None])
+        evals[act] += 1
+        with np.errstate(divide="ignore"):
+            fc = np.log(r) - ln_rho_d[act]
+        fc = np.where(np.isfinite(fc), fc, 50.0)
+        x[act], R[act], L[act], St[act] = c, r, li, st
+        for k, i in enumerate(act):
+            if abs(r[k] - rho_d[i]) <= 0.1 * tol or abs(b[i] - a[i]) < 1e-13 or it[i] >= max_iter:
+                done[i] = True
+                continue
+            if np.sign(fc[k]) == np.sign(fb[i]):
+                b[i], fb[i] = c[k], fc[k]
+                if side[i] == -1:
+                    fa[i] *= 0.5
+                side[i] = -1
+            else:
+                a[i], fa[i] = c[k], fc[k]
+                if side[i] == 1:
+                    fb[i] *= 0.5
+                side[i] = 1
+    X = xref[None, :] + x[:, None]
+    conv = ok & (np.abs(R - rho_d) <= tol)
+    reasons = []
+    for i in range(p):
+        if conv[i]:
+            reasons.append("")
+        elif not ok[i]:
+            reasons.append(f"|rho|max = rho_d on no scaled reference gain set inside the box (|rho|max from "
+                           f"{np.exp(F[i].min()) * rho_d[i]:.6g} to {np.exp(F[i].max()) * rho_d[i]:.6g})")
+        else:
+            reasons.append(f"iteration limit ({max_iter}) reached at |rho|max = {R[i]:.8g}")
+    return {"X": X, "rho": np.where(ok, R, np.exp(F[:, np.argmin(np.abs(S))]) * rho_d), "liou": np.nan_to_num(L),
+            "steps": St, "converged": conv, "reason": reasons, "iterations": it, "evaluations": evals,
+            "distance": np.linalg.norm(X - xref, axis=1), "on_bound": np.zeros(p, dtype=bool)}
+
+
 def _fastest(engine, idx, spec, extra_starts=None):
     """Compass search for the smallest |rho|max in the box, every (point, start) pair in one batch per iteration."""
     from scipy.stats import qmc
@@ -241,10 +339,12 @@ def _fastest(engine, idx, spec, extra_starts=None):
     eye = np.vstack([np.eye(g), -np.eye(g)])
     evals = np.full(p, s0)
     it = 0
+    rows_it = np.zeros(p * nst, dtype=int)  # iterations of each (point, start): its own, not the batch's
     xtol = float(s["xtol"])
     while it < int(s["maxiter"]) and np.any(h >= xtol):
         it += 1
         act = np.where(h >= xtol)[0]
+        rows_it[act] += 1
         polls = np.clip(X[act, None, :] + h[act, None, None] * eye[None], lo, hi)
         rp, _, _ = engine(np.repeat(idx[owner[act]], 2 * g), polls.reshape(-1, g))
         np.add.at(evals, owner[act], 2 * g)
@@ -266,7 +366,7 @@ def _fastest(engine, idx, spec, extra_starts=None):
     note = [f"|rho|max below the engine's resolution ({floor:.0e}): rho_min and decay_rate_min are upper bounds"
             if r < floor else "" for r in rho]
     return {"X": Xb, "rho": rho, "liou": liou, "steps": steps, "at_bound": at_bound, "evaluations": evals + 1,
-            "iterations": np.full(p, it), "note": note}
+            "iterations": rows_it.reshape(p, nst).max(axis=1), "note": note}
 
 
 def _efforts(arm, omega, gains, spec):
@@ -308,12 +408,16 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
     for r in rows:
         by_omega.setdefault(r["_omega"], []).append(r)
     eng_tol = float({**ENGINE_DEFAULTS, **sw.engine}["tol"])
+    from .arms import arm_from_dict
+
+    nominal = arm_from_dict(sw.arm_data, sw.arm_file)
+    gains0 = reference_gains(sw)
     for omega in sorted(by_omega):
         grp = by_omega[omega]
         arms, cache = [], {}
         idx = np.asarray([_arm_index(sw, r, arms, cache) for r in grp])
         names = list(arms[0].gain_names)
-        eng = _Engine(arms, omega, names, eng_tol)
+        eng = _Engine(arms, omega, names, eng_tol, nominal, gains0)
         targets = [point_target(sw, r) for r in grp]
         rho_d = np.array([resolve_target(t, omega, f"sweeps.{sw.name}.target")[0] if t else np.nan for t in targets])
         base = []
@@ -325,7 +429,8 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
             base.append(b)
         des = fast = None
         if "design" in sw.analyses:
-            des = _design(eng, idx, rho_d, sw.analyses["design"])
+            rule = sw.analyses["design"].get("rule", "nearest")
+            des = (_design if rule == "nearest" else _design_scale)(eng, idx, rho_d, sw.analyses["design"])
         if "fastest" in sw.analyses:
             fast = _fastest(eng, idx, sw.analyses["fastest"], extra_starts=None if des is None else des["X"])
             if des is not None:  # the reason of an unmet target uses rho_min

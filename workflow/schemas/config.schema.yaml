@@ -83,6 +83,7 @@ $defs:
             additionalProperties: false
             required: [reference, box]
             properties:
+              rule: {enum: [nearest, scale], description: "nearest: the gains on the target set nearest to `reference` in ln k; scale: lambda * reference with lambda nearest to 1."}
               reference: {$ref: "#/$defs/gain_set"}
               box: {$ref: "#/$defs/gain_box"}
               tol: {type: number, exclusiveMinimum: 0, maximum: 0.1}
