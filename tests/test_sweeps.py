@@ -217,10 +217,11 @@ def test_fastest_is_never_slower_than_the_design(grid):
 
 
 def test_an_unreachable_target_is_kept_with_its_reason():
-    s = _spec(target={"decay_rate": -400.0})
+    s = _spec(target={"decay_rate": -3.0})
     s["axes"] = {"length": {"values": [0.9]}, "omega_over_pi": {"values": [4.0]}}
-    s["analyses"]["fastest"] = {"box": copy.deepcopy(BOX), "candidates": 4, "starts": 1, "xtol": 0.2,
-                                "reference": dict(REF)}
+    small = {"kp1": [0.5, 2.0], "kd1": [0.1, 0.5]}
+    s["analyses"]["design"].update(box=small, reference={"kp1": 1.0, "kd1": 0.3})
+    s["analyses"]["fastest"] = {"box": small, "candidates": 4, "starts": 1, "xtol": 0.2, "reference": {"kp1": 1.0, "kd1": 0.3}}
     s["analyses"]["design"]["max_iter"] = 15
     sw = resolve_sweep("s", s)
     d = compute_points(sw, sweep_points(sw))["design"]
@@ -269,3 +270,21 @@ def test_sobol_indices_of_the_ishigami_function():
     np.testing.assert_allclose(t["S1"], [0.3139, 0.4424, 0.0], atol=0.03)
     np.testing.assert_allclose(t["ST"], [0.5576, 0.4424, 0.2437], atol=0.03)
     assert (t["S1_conf"] > 0).all()
+
+
+def test_the_fast_arm_path_builds_the_arm_of_the_file():
+    """A point's arm by parameter replacement equals the arm read from the point's file content."""
+    from flexstudy.arms import arm_from_dict
+    from flexstudy.sweep_compute import _arm_index, _fast_path
+
+    s = _spec(axes={"length": {"values": [0.7]}, "payload_mass": {"values": [0.25]}, "youngs_modulus": {"values": [6.5e10]},
+                    "omega_over_pi": {"values": [4.0]}})
+    sw = resolve_sweep("s", s)
+    assert _fast_path(sw)
+    row = sweep_points(sw).iloc[0].to_dict()
+    arms = []
+    _arm_index(sw, row, arms, {}, arm_from_dict(sw.arm_data))
+    ref = arm_from_dict(arm_data_at(sw, row))
+    t = np.linspace(0, 0.5, 7)
+    for a, b in zip(arms[0].linear_matrices(t, 4 * math.pi), ref.linear_matrices(t, 4 * math.pi)):
+        np.testing.assert_array_equal(a, b)

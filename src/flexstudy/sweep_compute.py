@@ -80,13 +80,28 @@ NULLABLE = ("rho_d", "decay_rate_d", "distance_ln", "rho_min", "decay_rate_min",
 _RESOLUTION = 100.0
 
 
-def _arm_index(sw: Sweep, row: dict, arms: list, cache: dict) -> int:
+def _fast_path(sw: Sweep) -> bool:
+    """Whether a point's arm is the nominal arm with ``parameters`` replaced (:func:`flexstudy.robustness.sampled_arm`):
+    a fixed-kind arm with clamped-free modes whose axes are all ``parameters.<name>``.  That arm equals the one
+    :func:`flexstudy.arms.arm_from_dict` builds from the point's file content (tested); the schema's domain was
+    checked at the axes' extremes."""
+    d = sw.arm_data
+    return (d.get("model") != "chain" and (d.get("modes") or {}).get("shape", "clamped_free") == "clamped_free"
+            and all(a.path[:1] == ["parameters"] and len(a.path) == 2 for a in sw.axes if a.role == "parameter"))
+
+
+def _arm_index(sw: Sweep, row: dict, arms: list, cache: dict, nominal) -> int:
     """Index in ``arms`` of the point's arm (built once per distinct parameter values)."""
     from .arms import arm_from_dict
+    from .robustness import sampled_arm
 
     key = repr([float(row[a.column]) for a in sw.axes if a.role == "parameter"])
     if key not in cache:
-        arms.append(arm_from_dict(arm_data_at(sw, row), f"{sw.arm_file} (sweep {sw.name}, point {row['point_id']})"))
+        if _fast_path(sw):
+            arm = sampled_arm(nominal, {a.path[1]: float(row[a.column]) for a in sw.axes if a.role == "parameter"})
+        else:
+            arm = arm_from_dict(arm_data_at(sw, row), f"{sw.arm_file} (sweep {sw.name}, point {row['point_id']})")
+        arms.append(arm)
         cache[key] = len(arms) - 1
     return cache[key]
 
@@ -224,7 +239,7 @@ def _design(engine, idx, rho_d, spec, rho_min=None):
 
 
 def _design_scale(engine, idx, rho_d, spec, grid_points: int = 17, max_iter: int = 40):
-    """The ``scale`` rule: :math:`k = \lambda k_{\mathrm{ref}}` with the :math:`\lambda` nearest to 1 (in
+    r"""The ``scale`` rule: :math:`k = \lambda k_{\mathrm{ref}}` with the :math:`\lambda` nearest to 1 (in
     :math:`|\ln\lambda|`) where :math:`|\rho|_{\max} = \rho_d`, inside the box.  A grid of
     ``grid_points`` values of :math:`\ln\lambda` over the box brackets the roots; the bracket nearest to
     :math:`\lambda = 1` is refined by the Illinois (modified regula falsi) method."""
@@ -415,7 +430,7 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
     for omega in sorted(by_omega):
         grp = by_omega[omega]
         arms, cache = [], {}
-        idx = np.asarray([_arm_index(sw, r, arms, cache) for r in grp])
+        idx = np.asarray([_arm_index(sw, r, arms, cache, nominal) for r in grp])
         names = list(arms[0].gain_names)
         eng = _Engine(arms, omega, names, eng_tol, nominal, gains0)
         targets = [point_target(sw, r) for r in grp]

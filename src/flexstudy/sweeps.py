@@ -457,13 +457,18 @@ def _check_domains(sw, data, where, source, arm_path):
     """Every parameter axis at its extremes builds a valid arm (the arm schema's domain), before any job."""
     from .arms import arm_from_dict
 
+    omegas = [sw.fixed_omega] if sw.fixed_omega else []
+    for a in sw.axes:
+        if a.role == "omega":
+            vals = [a.low, a.high] if a.sampled else [float(np.min(a.values)), float(np.max(a.values))]
+            omegas = [v * math.pi if a.name == "omega_over_pi" else v for v in vals]
     for a in sw.axes:
         if a.role == "omega" or a.role == "target":
             vals = [a.low, a.high] if a.sampled else [float(np.min(a.values)), float(np.max(a.values))]
             if a.role == "target":
                 for v in vals:
-                    w = sw.fixed_omega or math.pi
-                    resolve_target({a.name: v}, w, f"{source}: {where}.axes.{a.name}")
+                    for w in omegas:
+                        resolve_target({a.name: v}, w, f"{source}: {where}.axes.{a.name}")
             continue
         vals = [a.low, a.high] if a.sampled else [float(np.min(a.values)), float(np.max(a.values))]
         for v in vals:
@@ -475,7 +480,8 @@ def _check_domains(sw, data, where, source, arm_path):
                 raise ConfigError(f"{source}: {where}.axes.{a.name}: the value {v!r} is outside the parameter's "
                                   f"domain: {exc}") from None
     if sw.target is not None:
-        resolve_target(sw.target, sw.fixed_omega or math.pi, f"{source}: {where}.target")
+        for w in omegas:
+            resolve_target(sw.target, w, f"{source}: {where}.target")
 
 
 def _fmt(v: float) -> str:
