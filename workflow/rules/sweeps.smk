@@ -42,8 +42,11 @@ for _n, _sw in SWEEPS.items():
         output:
             [f"results/sweeps/{_n}/analysis={a}/{{block}}.parquet" for a in _sw.analyses],
         params:
+            # the block's points and a hash of what determines their results (arm file, analyses, target,
+            # efforts, engine): the rerun triggers.  The job reads the sweep from the config itself, so that
+            # an edit elsewhere in the sweep (another axis value, the readings, the figures) reruns only the
+            # blocks whose points change
             sweep=_n,
-            spec=config["sweeps"][_n],
             points=lambda w, n=_n: SWEEP_BLOCKS[n][w.block],
             settings=SWEEP_SETTINGS[_n],
         log:

@@ -10,7 +10,7 @@ from flexstudy.sweeps import resolve_sweep
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
 t0 = time.perf_counter()
-sw = resolve_sweep(sm.params.sweep, dict(sm.params.spec), source="config", check=False)
+sw = resolve_sweep(sm.params.sweep, dict(sm.config["sweeps"][sm.params.sweep]), source="config", check=False)
 store = Path(sm.output[0]).parent.parent / "_store"
 res = compute_block(sw, list(sm.params.points), store=store, logger=log)
 meta = {"sweep": sw.name, "block": sm.wildcards.block, "points": len(sm.params.points), "computed": res["_computed"],
