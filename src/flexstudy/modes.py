@@ -45,6 +45,8 @@ are not roots of :math:`\\cos\\beta\\cosh\\beta=-1`.
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -341,8 +343,16 @@ class ModalConstants:
         return np.einsum("ik,jk,k->ij", d1, d1, wq * weight(x))
 
 
+@functools.lru_cache(maxsize=4)
+def _gauss_unit(nodes: int):
+    """Gauss-Legendre nodes and weights on [-1, 1] (computed once: ``leggauss`` solves an eigenproblem)."""
+    u, w = np.polynomial.legendre.leggauss(nodes)
+    u.flags.writeable = w.flags.writeable = False
+    return u, w
+
+
 def _gauss(length: float):
-    u, w = np.polynomial.legendre.leggauss(_GAUSS_NODES)
+    u, w = _gauss_unit(_GAUSS_NODES)
     return 0.5 * length * (u + 1.0), 0.5 * length * w
 
 
