@@ -21,9 +21,10 @@ sweeps:
       fastest:
         box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
         reference: {kp1: 20.0, kd1: 6.0}
-        candidates: 8
-        starts: 1
-        xtol: 0.05
+        # the search's budget (docs/sweeps.md: sigma_min is the best this search finds, not a global bound)
+        candidates: 16
+        starts: 2
+        xtol: 0.02
     efforts: {points: 201, substeps: 8}
     readings:
       largest_payload:
