@@ -1,14 +1,17 @@
 """Chain arms (``model: chain``, flexstudy.models.chain): equations derived symbolically.
 
 Checked against the hand-written models (the papers' two arms written as chains), and, where no
-hand-written model exists, against invariants and independent answers: a brute-force kinetic and
-potential energy by quadrature of the deformed bodies, energy conservation of the free chain,
-the second-order gap between the nonlinear and the linearized equations, an independently written
+hand-written model exists, against invariants and independent answers: M(q) positive definite at
+tip deflections up to 10 % of the links, a brute-force kinetic and potential energy by quadrature
+of the deformed bodies (equal to rounding: the model is exact in its kinematics), energy
+conservation of the free chain at large amplitude, the second-order gap between the nonlinear and
+the linearized equations (also at 10x the two-flexible arm's deflection), an independently written
 rigid two-link formula, the beam formula of a cantilever under gravity and the Southwell
 coefficient of a spinning beam.  Bad chain files are rejected with file, key, expected and found.
 """
 
 import copy
+import logging
 import math
 from pathlib import Path
 
@@ -123,17 +126,36 @@ def test_labels_and_gains_follow_the_chain(arms, name):
     assert arms["tr_manipulator"].force_names == ("F", "τ")
 
 
-@pytest.mark.parametrize("name, amplitude", [("rr_rigid_flexible", 0.02), ("rr_two_flexible", 0.001)])
-def test_mass_matrix_is_symmetric_positive_definite(arms, name, amplitude):
-    """M(q) is SPD at any joint angles and modal amplitudes up to ``amplitude`` (m): tip deflections to
-    8 cm for the rigid-flexible arm (its T is exact), to ~4 mm (0.8 % of the link) for the two-flexible
-    one, whose second-order M(q) lacks the O(q_e) terms of M_ee from link 1's slope (docs/adding_an_arm.md)."""
+def _elastic_states(arm, count, fraction, rng):
+    """``count`` random states: joint angles in [-pi, pi], and per flexible body modal amplitudes with
+    sum_i |X_i(l) q_ei| up to ``fraction`` of the body's length (at the bound for half the states); the
+    clamped-free modes have |X_i(x)| <= 2 = |X_i(l)|, so the body deflects by at most that anywhere."""
+    q = np.zeros((count, arm.n))
+    q[:, :arm.n_actuated] = rng.uniform(-np.pi, np.pi, (count, arm.n_actuated))
+    e = arm.n_actuated
+    for _, mc in arm.body_modes.items():
+        d = rng.uniform(-1, 1, (count, mc.n_modes))
+        size = rng.uniform(0, 1, count)
+        size[::2] = 1.0
+        q[:, e:e + mc.n_modes] = d * (fraction * mc.length * size / (np.abs(d) @ np.abs(mc.X_tip)))[:, None]
+        e += mc.n_modes
+    return q
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_mass_matrix_is_symmetric_positive_definite(arms, name):
+    """M(q) is symmetric positive definite at random joint angles and modal amplitudes up to tip
+    deflections of 10 % of each link's length: every body's kinetic energy is the exact quadratic form
+    of its velocity field, M(q) = sum of the bodies' velocity Gram matrices."""
     arm = arms[name]
-    rng = np.random.default_rng(14)
-    q = rng.uniform(-1, 1, size=(2000, arm.n)) * np.r_[np.pi, np.pi, amplitude * np.ones(arm.n - 2)]
+    q = _elastic_states(arm, 2000, 0.1, np.random.default_rng(14))
+    md = arm.modes
+    reach = np.abs(q[:, arm.n_actuated:] * md.X_tip) / md.length
+    assert max(reach[:, md.body == b].sum(1).max() for b in md.body) == pytest.approx(0.1)  # the bound is reached
     M = arm.mass(q)
     np.testing.assert_array_equal(M, np.swapaxes(M, 1, 2))
-    assert np.linalg.eigvalsh(M).min() > 0
+    eig = np.linalg.eigvalsh(M)
+    assert eig.min() > 1e-6 * eig.max()
 
 
 # -- (3) brute-force energies of the deformed chain ---------------------------------------------
@@ -213,50 +235,43 @@ def _strain(arm, q):
 
 
 @pytest.mark.parametrize("name", NEW + ["tr_manipulator_chain"])
-def test_energies_equal_brute_force_quadrature_to_second_order(arms, name):
-    """T = 1/2 qd^T M qd and V of the derived model differ from the exact energies of the deformed chain
-    by O(eps^3) in the elastic amplitude eps (the model is the second-order assumed-mode Lagrangian):
-    the gap falls ~1000x when eps falls 10x; it is rounding only when the chain ends with its
-    only flexible body (T is then exactly quadratic in the elastic coordinates)."""
-    arm, data = arms[name], _data(name)
+def test_energies_equal_brute_force_quadrature(name):
+    """T = 1/2 qd^T M qd and V of the derived model equal the energies of the deformed chain by
+    quadrature (to rounding, 1e-12) at random states with tip deflections up to 10 % of each link's
+    length: the model is exact in its kinematics (frames turned by the tip slopes, no expansion in the
+    elastic coordinates).  Gravity on, so that every body's potential is checked."""
+    data = _data(name)
+    data["gravity"]["magnitude"] = 9.81
+    arm = arm_from_dict(data)
     rng = np.random.default_rng(15)
-    q0, qd0 = rng.normal(size=(2, arm.n))
-    el = np.arange(arm.n) >= arm.n_actuated
-    gaps = []
-    for eps in (1e-2, 1e-3):
-        s = np.where(el, eps, 1.0)
-        q, qd = q0 * s, qd0 * s
-        T, V = _brute_energies(data, q, qd)
-        T_model = float(arm.kinetic(q[None], qd[None])[0])
-        V_model = float(arm.potential(q[None])[0]) - _strain(arm, q)
-        V0 = float(arm.potential(np.where(el, 0.0, q)[None])[0])
-        # the potential is defined up to a constant: compare V(q) - V(q_joint, q_e = 0)
-        _, Vr = _brute_energies(data, np.where(el, 0.0, q), qd)
-        gaps.append((abs(T_model - T) / abs(T), abs((V_model - V0) - (V - Vr)) / max(abs(V - Vr), 1e-300)))
-    (t1, v1), (t2, v2) = gaps
-    # exact (to rounding) when the chain ends with its only flexible body; else cubic in eps
-    assert t1 < 1e-3 and (t2 < 1e-13 or t2 < t1 / 300), gaps
-    if _data(name)["gravity"]["magnitude"] > 0:
-        assert v2 < 0.02 * v1 or v2 < 1e-9, gaps
+    q = _elastic_states(arm, 20, 0.1, rng)
+    qd = rng.normal(size=q.shape) * np.r_[np.ones(arm.n_actuated), 0.1 * np.ones(arm.n_modes)]
+    T_model = arm.kinetic(q, qd)
+    V_model = arm.potential(q) - np.array([_strain(arm, x) for x in q])
+    for k in range(len(q)):
+        T, V = _brute_energies(data, q[k], qd[k])
+        assert abs(T_model[k] - T) < 1e-12 * abs(T), (k, T_model[k], T)
+        assert abs(V_model[k] - V) < 1e-12 * max(abs(V), 1.0), (k, V_model[k], V)
 
 
 # -- (4) energy conservation of the free, undamped chain -----------------------------------------
 
 
-@pytest.mark.parametrize("name, horizon", [("rr_rigid_flexible", 0.25), ("rr_two_flexible", 0.25)])
-def test_undamped_uncontrolled_chain_conserves_energy(name, horizon):
-    """No drag, no actuation: T + V drifts by <= 1e-8 (relative) over the horizon (DOP853, rtol 1e-12).
+@pytest.mark.parametrize("name", NEW)
+def test_undamped_uncontrolled_chain_conserves_energy_at_large_amplitude(name):
+    """No drag, no actuation, gravity on: T + V drifts by < 1e-8 of the energy over 0.25 s (DOP853,
+    rtol 1e-10), starting from elastic deflections of 5 % of each link's length, which reach ~9 %.
 
-    The horizons cover 15-20 periods of the stiffest elastic mode (~360-540 rad/s)."""
+    0.25 s covers about one period of the slowest elastic mode and 15-20 of the stiffest (~360-540 rad/s)."""
     data = _data(name)
     for link in data["chain"]:
         link["joint"]["drag"] = 0.0
-    if name == "rr_two_flexible":
-        data["gravity"]["magnitude"] = 9.81  # let gravity work too
+    data["gravity"]["magnitude"] = 9.81
     arm = arm_from_dict(data)
     n = arm.n
-    # elastic start ~2-4 mm of tip deflection: inside the range where M(q) is SPD (test above)
-    x0 = np.r_[0.3, 0.6, 1e-3 * np.ones(n - 2), 1.0, -1.5, 0.05 * np.ones(n - 2)]
+    q0 = _elastic_states(arm, 1, 0.05, np.random.default_rng(3))[0]
+    q0[:2] = [0.3, 0.6]
+    x0 = np.r_[q0, 1.0, -1.5, 0.5 * np.ones(n - 2)]
 
     def rhs(t, x):
         q, qd = x[None, :n], x[None, n:]
@@ -265,12 +280,14 @@ def test_undamped_uncontrolled_chain_conserves_energy(name, horizon):
     def energy(x):
         return float(arm.kinetic(x[None, :n], x[None, n:])[0] + arm.potential(x[None, :n])[0])
 
-    sol = solve_ivp(rhs, (0.0, horizon), x0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
+    sol = solve_ivp(rhs, (0.0, 0.25), x0, method="DOP853", rtol=1e-10, atol=1e-13, dense_output=True)
     assert sol.success
-    e = np.array([energy(x) for x in sol.sol(np.linspace(0, horizon, 50)).T])
-    scale = float(arm.kinetic(x0[None, :n], x0[None, n:])[0])
-    assert np.abs(e - e[0]).max() / scale < 1e-8
-    assert np.ptp(sol.y[2:n], axis=1).min() > 1e-4  # the links really vibrate
+    e = np.array([energy(x) for x in sol.sol(np.linspace(0, 0.25, 50)).T])
+    scale = float(arm.kinetic(x0[None, :n], x0[None, n:])[0]) + abs(float(arm.potential(x0[None, :n])[0]))
+    assert np.abs(e - e[0]).max() < 1e-8 * scale
+    md = arm.modes
+    reach = np.abs(sol.y[n - arm.n_modes:n].T * md.X_tip) / md.length
+    assert max(reach[:, md.body == b].sum(1).max() for b in md.body) > 0.08  # large amplitude indeed
 
 
 # -- (5) linearization consistent with the nonlinear equations -----------------------------------
@@ -303,6 +320,34 @@ def test_nonlinear_minus_linear_is_second_order_on_a_chain():
     ratio = big / small
     assert np.all(big > 1e-5)
     assert np.all((ratio > 85) & (ratio < 115)), ratio
+
+
+def test_nonlinear_check_of_the_two_flexible_chain_at_ten_times_its_deflection():
+    """rr_two_flexible at Omega = pi under its designed gains (docs/chains.md), forcing scale s = 10:
+    link 1's tip deflects by ~4 cm (8 % of its length; a model truncated at second order in the
+    elastic coordinates has no positive definite M(q) there).  Over one period from the linear
+    periodic state the nonlinear closed loop stays regular (M(q) positive definite) and its gap to
+    the linear response is second order: relative to the response, 10x the gap at s = 1."""
+    from flexstudy.nonlinear import simulate_nonlinear
+    from flexstudy.periodic import periodic_response
+
+    data = _data("rr_two_flexible")
+    data["numerics"]["periodic_substeps"] = 16  # the linear response to ~1e-6: far below the gaps (>= 1e-3)
+    arm = arm_from_dict(data)
+    omega, gains = math.pi, {"kp1": 9.860, "kp2": 2.111, "kd1": 0.1001, "kd2": 1.048}
+    linear = periodic_response(arm, omega, gains)
+    X = np.hstack([linear.y, linear.dy])
+    rel, deflection = {}, {}
+    for s in (1.0, 10.0):
+        res = simulate_nonlinear(arm, omega, gains, s * X[0], periods=1, rtol=1e-7, atol=s * 1e-11,
+                                 forcing_scale=s, accelerate=False, logger=logging.getLogger("quiet"))
+        q = arm.fundamental(res.t, omega)[0] + res.y
+        assert np.linalg.eigvalsh(arm.mass(q)).min() > 0
+        rel[s] = np.max(np.abs(np.hstack([res.y, res.dy]) - s * X), axis=0) / np.max(np.abs(s * X), axis=0)
+        deflection[s] = np.abs(res.y[:, 2:4] @ arm.modes.X_tip[:2]).max()
+    assert deflection[10.0] > 0.035
+    ratio = rel[10.0] / rel[1.0]
+    assert rel[10.0].max() < 0.3 and np.all((ratio > 8) & (ratio < 15)), (rel, ratio)
 
 
 # -- (6) the rigid limit: an independently written rigid two-link formula -------------------------
