@@ -11,10 +11,18 @@ studies:
     stability_map: {x: kp1, y: kd1, x_range: [0.0, 50.0], y_range: [0.0, 35.0], points: 120}  # N m/rad, N m s/rad
     # |rho|max of the uncontrolled arm and of the designed gains of every case versus Omega
     omega_sweep: {omega_over_pi: [0.5, 14.0], points: 300}
-    # Designs an engineer can deploy (README "Beyond the papers: deployable designs"):
-    # gains scheduled over Omega (results/single_link/schedule.parquet), continued from the 2pi case
-    # design; the paper's stated rho_d = 0.3 at every Omega.
-    schedule: {omega_over_pi: [2.0, 12.0], points: 41, rho_d: 0.3}
+    # Designs an engineer can deploy (docs/designs.md): gains scheduled over Omega
+    # (results/single_link/schedule.parquet) for the paper's stated rho_d = 0.3 at every Omega, each Omega
+    # designed on its own by the sweeps' rule: the gains on the target nearest in ln k to the reference
+    # set (so the schedule does not depend on where it starts); the same rule at the cases' Omega and
+    # target next to the paper's gains: results/single_link/rule_designs.parquet
+    schedule:
+      omega_over_pi: [2.0, 12.0]
+      points: 41
+      rho_d: 0.3
+      rule:
+        reference: {kp1: 20.0, kd1: 6.0}              # N m/rad, N m s/rad
+        box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
     # the designed gains on 1000 arms with uncertain parameters (uniform; Monte Carlo, seeded);
     # two of the six cases (the Table III case and the 10pi payload question), to keep the default
     # run within its time budget (2pi alone costs ~3 s: its stiff gains need 240-320 Magnus steps)

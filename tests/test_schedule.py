@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.integrate import solve_ivp
 
@@ -122,3 +123,27 @@ def test_seed_prefers_the_case_with_the_schedules_target():
     assert seed_from_cases(cases, [2.0, 2.5, 3.0, 3.5], [0.4] * 4)[:2] == (2, "b")
     assert seed_from_cases(cases, [2.0, 2.5, 3.0, 3.5], [0.3] * 4)[:2] == (0, "a")
     assert seed_from_cases(cases, [5.0, 6.0], [0.3, 0.3]) is None
+
+
+def test_rule_schedule_does_not_depend_on_its_grid():
+    """Every Omega of a rule schedule is designed on its own: the 4 pi design alone equals the 4 pi entry of a
+    grid bit for bit, meets the target on a tighter engine, and lies nearer to the reference than the
+    paper's Table VI gains at 4 pi (which meet the same target)."""
+    import math
+
+    from flexstudy import load_arm
+    from flexstudy.papers.reference import PAPERS
+    from flexstudy.schedule import rule_schedule
+    from flexstudy.stability import floquet
+
+    arm = load_arm("config/arms/single_link.yaml")
+    rule = {"reference": {"kp1": 20.0, "kd1": 6.0}, "box": {"kp1": [0.5, 500.0], "kd1": [0.1, 100.0]}}
+    grid = rule_schedule(arm, math.pi * np.array([3.0, 4.0, 5.0]), 0.3, rule)
+    alone = rule_schedule(arm, [4 * math.pi], 0.3, rule)
+    pd.testing.assert_frame_equal(grid.iloc[[1]].reset_index(drop=True), alone, check_exact=True)
+    row = alone.iloc[0]
+    assert row["converged"] and row["method"] == "nearest"
+    assert abs(floquet(arm, 4 * math.pi, {"kp1": [row["kp1"]], "kd1": [row["kd1"]]}, tol=1e-12).rho_max[0] - 0.3) < 1e-6
+    paper = PAPERS["single_link_2023"]["gains"]["4pi"]
+    d_paper = math.hypot(math.log(paper["kp1"] / 20.0), math.log(paper["kd1"] / 6.0))
+    assert row["distance_ln"] < d_paper

@@ -131,6 +131,7 @@ def resolve_schedule(study: dict) -> dict | None:
         "levels": {k: [float(v) for v in vals] for k, vals in sorted(tag.get("levels", {}).items(), key=_gain_key)},
         "iterations": int(tag.get("iterations", 60)),
         "refine": spec.get("refine"),
+        "rule": spec.get("rule"),
     }
 
 

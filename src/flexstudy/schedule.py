@@ -49,7 +49,7 @@ from .stability import floquet
 from .taguchi import run_taguchi
 from .targets import decay_rate
 
-__all__ = ["correct_gains", "gain_schedule", "seed_from_cases"]
+__all__ = ["correct_gains", "gain_schedule", "rule_schedule", "seed_from_cases"]
 
 log = logging.getLogger(__name__)
 
@@ -248,4 +248,35 @@ def gain_schedule(arm, omegas, rho_d, levels: dict, iterations: int = 60, tol: f
         logger.info("Omega/pi = %8.4f: %s |rho|max = %.10f (target %.6f) %s, %d Newton steps",
                     omegas[j] / math.pi, ", ".join(f"{g}={row[g]:.6g}" for g in names), row["rho_max"],
                     targets[j], method, row["newton_iterations"])
+    return pd.DataFrame(rows)
+
+
+def rule_schedule(arm, omegas, rho_d, rule: dict, logger: logging.Logger | None = None) -> pd.DataFrame:
+    """Gains at every Omega of a grid by the sweeps' design rule: at each Omega on its own, the gain set on
+    the target nearest in ln k to ``rule["reference"]`` inside ``rule["box"]``
+    (:func:`flexstudy.sweep_compute.nearest_design`), so the schedule does not depend on where it starts.
+
+    Returns the columns of :func:`gain_schedule` (``method`` = ``"nearest"``) and ``distance_ln`` and
+    ``reason``.
+    """
+    from .sweep_compute import nearest_design
+
+    logger = logger or log
+    omegas = np.asarray(omegas, dtype=float)
+    targets = np.broadcast_to(np.asarray(rho_d, dtype=float), omegas.shape)
+    names = list(arm.gain_names)
+    rows = []
+    for w, rd in zip(omegas, targets):
+        r = nearest_design(arm, float(w), float(rd), rule)
+        row = {"omega": float(w), "omega_over_pi": float(w / math.pi), "rho_d": float(rd),
+               "decay_rate_d": float(decay_rate(rd, w))}
+        row.update({g: r["gains"][g] for g in names})
+        row.update(rho_max=r["rho_max"], decay_rate=float(decay_rate(r["rho_max"], w)),
+                   distance=float(r["rho_max"] - rd), converged=r["converged"], method="nearest",
+                   newton_iterations=r["iterations"], evaluations=r["evaluations"],
+                   liouville_residual=r["liouville_residual"], distance_ln=r["distance_ln"], reason=r["reason"])
+        rows.append(row)
+        logger.info("Omega/pi = %8.4f: %s |rho|max = %.10f (target %.6f) nearest, %s", w / math.pi,
+                    ", ".join(f"{g}={row[g]:.6g}" for g in names), row["rho_max"], rd,
+                    "converged" if r["converged"] else r["reason"])
     return pd.DataFrame(rows)

@@ -61,7 +61,7 @@ from .sweeps import (ANALYSES, Sweep, arm_data_at, code_fingerprint, point_key, 
                      sweep_points)
 from .targets import decay_rate, resolve_target
 
-__all__ = ["NULLABLE", "compute_points", "compute_block", "DESIGN_DEFAULTS", "FASTEST_DEFAULTS", "EFFORT_DEFAULTS",
+__all__ = ["NULLABLE", "nearest_design", "compute_points", "compute_block", "DESIGN_DEFAULTS", "FASTEST_DEFAULTS", "EFFORT_DEFAULTS",
            "ENGINE_DEFAULTS", "read_store", "write_store"]
 
 log = logging.getLogger(__name__)
@@ -315,6 +315,38 @@ def _design_scale(engine, idx, rho_d, spec, grid_points: int = 17, max_iter: int
     return {"X": X, "rho": np.where(ok, R, np.exp(F[:, np.argmin(np.abs(S))]) * rho_d), "liou": np.nan_to_num(L),
             "steps": St, "converged": conv, "reason": reasons, "iterations": it, "evaluations": evals,
             "distance": np.linalg.norm(X - xref, axis=1), "on_bound": np.zeros(p, dtype=bool)}
+
+
+def nearest_design(arm, omega: float, rho_d: float, spec: dict, tol: float | None = None) -> dict:
+    """The design rule of a sweep (module docstring) for one arm at one Omega, e.g. for a gain schedule.
+
+    Parameters
+    ----------
+    arm : ArmModel
+    omega : float
+        rad/s.
+    rho_d : float
+        Target in (0, 1).
+    spec : dict
+        ``reference`` and ``box`` gain sets, optional ``rule`` (``nearest``, default, or ``scale``), ``tol``,
+        ``xtol``, ``max_iter``.
+    tol : float, optional
+        Engine accuracy of |rho|max (default :data:`ENGINE_DEFAULTS`).
+
+    Returns
+    -------
+    dict
+        ``gains``, ``rho_max``, ``converged``, ``reason``, ``distance_ln``, ``iterations``, ``evaluations``,
+        ``steps``, ``liouville_residual``.
+    """
+    names = list(arm.gain_names)
+    eng = _Engine([arm], omega, names, float(tol or ENGINE_DEFAULTS["tol"]), arm, spec["reference"])
+    rule = _design if spec.get("rule", "nearest") == "nearest" else _design_scale
+    r = rule(eng, np.zeros(1, dtype=int), np.array([float(rho_d)]), spec)
+    return {"gains": {g: float(v) for g, v in zip(names, np.exp(r["X"][0]))}, "rho_max": float(r["rho"][0]),
+            "converged": bool(r["converged"][0]), "reason": r["reason"][0], "distance_ln": float(r["distance"][0]),
+            "iterations": int(r["iterations"][0]), "evaluations": int(r["evaluations"][0]),
+            "steps": int(r["steps"][0]), "liouville_residual": float(r["liou"][0])}
 
 
 def _fastest(engine, idx, spec, extra_starts=None):

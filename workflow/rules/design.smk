@@ -35,6 +35,7 @@ _design_labels = lambda f: {  # noqa: E731  (report labels of a design figure or
 }
 design_targets = lambda: [  # noqa: E731
     *[f"results/{s}/schedule.parquet" for s in _schedule_studies()],
+    *[f"results/{s}/rule_designs.parquet" for s in _schedule_studies() if STUDIES[s]["schedule"].get("rule")],
     *[f"results/{s}/robustness/{c}.parquet" for s in _robust_studies() for c in _robust_cases(s)],
     *[f"results/{s}/fastest_decay.parquet" for s in _fastest_studies()],
     *_design_figures(),
@@ -61,6 +62,26 @@ rule schedule:
         "../envs/flexstudy.yaml"
     script:
         "../scripts/schedule.py"
+
+
+rule rule_designs:
+    wildcard_constraints:
+        study=_study_names(),
+    input:
+        arm=lambda w: arm_file(w.study),
+        gains=lambda w: [f"results/{w.study}/gains/{c}.parquet" for c in STUDIES[w.study]["cases"]],
+    output:
+        "results/{study}/rule_designs.parquet",
+    params:
+        schedule=lambda w: fcfg.resolve_schedule(STUDIES[w.study]),
+        cases=lambda w: list(STUDIES[w.study]["cases"]),
+        paper=lambda w: {c: paper_gains(w.study, c) for c in STUDIES[w.study]["cases"]},
+    log:
+        "logs/{study}/rule_designs.log",
+    conda:
+        "../envs/flexstudy.yaml"
+    script:
+        "../scripts/rule_designs.py"
 
 
 rule fastest_decay:

@@ -53,8 +53,9 @@ for _n, _sw in SWEEPS.items():
             f"logs/sweeps/{_n}/{{block}}.log",
         resources:
             runtime=30,
+        # on a cluster, `group-components: [sweep_blocks=<k>]` (profiles/slurm) submits k blocks per cluster job
         group:
-            f"sweep_{_n}"
+            "sweep_blocks"
         conda:
             "../envs/flexstudy.yaml"
         script:

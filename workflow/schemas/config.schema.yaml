@@ -332,6 +332,14 @@ $defs:
           tolerance: {type: number, exclusiveMinimum: 0, description: "|rho|max - rho_d allowed; default: taguchi.tolerance."}
           max_newton: {type: integer, minimum: 1, maximum: 200, default: 12}
           refine: {$ref: "#/$defs/refine"}
+          rule:
+            type: object
+            additionalProperties: false
+            required: [reference, box]
+            description: "Design every Omega on its own by the sweeps' rule (docs/sweeps.md): the gains on the target nearest in ln k to `reference` inside `box`, instead of continuation; also the rule's designs at the cases' Omega and target next to the paper's gains (results/<study>/rule_designs.parquet)."
+            properties:
+              reference: {$ref: "#/$defs/gain_set"}
+              box: {$ref: "#/$defs/gain_box"}
       robustness: {$ref: "#/$defs/robustness"}
       fastest_decay:
         type: object
