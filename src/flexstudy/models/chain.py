@@ -1,7 +1,7 @@
 """Any planar open chain of rigid and flexible bodies, described by an arm file (``model: chain``).
 
 The equations of motion are derived symbolically by :mod:`flexstudy.models.symbolic`
-(SymPy, Lagrange's equations, second-order assumed-mode Lagrangian) and compiled to
+(SymPy; exact floating-frame kinematics, Kane's method) and compiled to
 vectorized numpy; this module reads the chain description, computes the numeric
 parameters (modal integrals by Gauss quadrature of the mode shapes, as
 :mod:`flexstudy.modes`) and serves the :class:`~flexstudy.models.base.ArmModel`
@@ -334,7 +334,8 @@ class ChainArm(ArmModel):
         return self.equations.bias(q, qd, self._pvec)
 
     def potential(self, q):
-        """Potential energy V(q) (J): gravity and strain, second order in the elastic coordinates."""
+        """Potential energy V(q) (J): gravity (exact in the slopes), strain and, with
+        ``geometric_stiffness``, the shortening's gravity terms."""
         return self.equations.potential(np.atleast_2d(np.asarray(q, dtype=float)), self._pvec)
 
     def kinetic(self, q, qd):
