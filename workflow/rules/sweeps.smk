@@ -78,7 +78,7 @@ for _n, _sw in SWEEPS.items():
         params:
             sweep=_n,
             spec=config["sweeps"][_n],
-            dataset=f"results/sweeps/{_n}",
+            dataset=lambda w, input: os.path.dirname(os.path.dirname(input.blocks[0])),  # results/sweeps/<sweep>
             figures=sweep_figure_specs(_n),
         log:
             f"logs/sweeps/{_n}/summary.log",
@@ -103,6 +103,7 @@ for _n, _sw in SWEEPS.items():
             params:
                 sweep=_n,
                 spec=config["sweeps"][_n],
+                dataset=lambda w, input: os.path.dirname(os.path.dirname(input.blocks[0])),
             log:
                 f"logs/sweeps/{_n}/sensitivity.log",
             conda:

@@ -10,7 +10,7 @@ sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
 sw = resolve_sweep(sm.params.sweep, dict(sm.params.spec), source="config", check=False)
 spec = sw.sensitivity
-df = read_files(f"results/sweeps/{sw.name}", sm.input.blocks)
+df = read_files(sm.params.dataset, sm.input.blocks)
 df = df[df["analysis"] == spec["analysis"]]
 tab = sobol_indices(df, salib_problem(sw), spec["outputs"], resamples=spec.get("resamples", 1000),
                     confidence=spec.get("confidence", 0.95), seed=sw.seed)
