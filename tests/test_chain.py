@@ -3,8 +3,9 @@
 Checked against the hand-written models (the papers' two arms written as chains), and, where no
 hand-written model exists, against invariants and independent answers: M(q) positive definite at
 tip deflections up to 10 % of the links, a brute-force kinetic and potential energy by quadrature
-of the deformed bodies (equal to rounding: the model is exact in its kinematics), energy
-conservation of the free chain at large amplitude, the second-order gap between the nonlinear and
+of the deformed bodies (equal to rounding: the model is exact in its kinematics), the bias forces
+against Lagrange's equations of the model's own energies, energy conservation of the free chain at
+large amplitude, the second-order gap between the nonlinear and
 the linearized equations (also at 10x the two-flexible arm's deflection), an independently written
 rigid two-link formula, the beam formula of a cantilever under gravity and the Southwell
 coefficient of a spinning beam.  Bad chain files are rejected with file, key, expected and found.
@@ -252,6 +253,32 @@ def test_energies_equal_brute_force_quadrature(name):
         T, V = _brute_energies(data, q[k], qd[k])
         assert abs(T_model[k] - T) < 1e-12 * abs(T), (k, T_model[k], T)
         assert abs(V_model[k] - V) < 1e-12 * max(abs(V), 1.0), (k, V_model[k], V)
+
+
+@pytest.mark.parametrize("name", NEW + ["tr_manipulator_chain"])
+def test_bias_forces_are_lagranges_equations_of_the_energies(name):
+    """b(q, qd) (Kane's method) equals Lagrange's equations of the model's own T = 1/2 qd^T M(q) qd and
+    V(q), b_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k + dV/dq_i + alpha_i qd_i, with M and V
+    differentiated by central differences (h = 1e-6), at tip deflections up to 10 % of each link:
+    energy conservation alone would miss an error that does no work (a wrong gyroscopic term)."""
+    data = _data(name)
+    data["gravity"]["magnitude"] = 9.81
+    arm = arm_from_dict(data)
+    n = arm.n
+    rng = np.random.default_rng(17)
+    q = _elastic_states(arm, 40, 0.1, rng)
+    qd = rng.normal(size=q.shape) * np.r_[np.ones(arm.n_actuated), 0.1 * np.ones(arm.n_modes)]
+    h = 1e-6
+    dM, dV = np.empty((len(q), n, n, n)), np.empty((len(q), n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = h
+        dM[:, k] = (arm.mass(q + e) - arm.mass(q - e)) / (2 * h)
+        dV[:, k] = (arm.potential(q + e) - arm.potential(q - e)) / (2 * h)
+    alpha = np.array([arm.params[f"alpha_{i + 1}"] if i < arm.n_actuated else 0.0 for i in range(n)])
+    lagrange = (np.einsum("tkij,tj,tk->ti", dM, qd, qd) - 0.5 * np.einsum("tijk,tj,tk->ti", dM, qd, qd)
+                + dV + alpha * qd)
+    assert _rel(arm.bias(q, qd), lagrange) < 1e-8
 
 
 # -- (4) energy conservation of the free, undamped chain -----------------------------------------
