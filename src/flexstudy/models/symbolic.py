@@ -751,16 +751,10 @@ def _derive(structure):
 
     if any(link.body.geometric_stiffness for link in structure):
         Tu, Vu = _axial_energies(structure, P, q, qd)
-        V = V + prog.let(Vu)
         dT = [sp.diff(Tu, v) for v in qd]
         Mu = [[sp.diff(dT[i], qd[j]) for j in range(n)] for i in range(n)]
         bu = [sum(sp.diff(dT[i], q[j]) * qd[j] for j in range(n)) - sp.diff(Tu, q[i]) + sp.diff(Vu, q[i])
               for i in range(n)]
-        for i in range(n):
-            bt[i].append(prog.let(bu[i]))
-            for j in range(i, n):
-                if Mu[i][j] != 0:
-                    Mt[i][j].append(prog.let(Mu[i][j]))
         elastic = list(q[n_act:]) + list(qd[n_act:]) + list(qdd[n_act:])
         zero = {v: 0 for v in elastic}
 
@@ -771,10 +765,25 @@ def _derive(structure):
             return sp.diff(expr.xreplace({v: 0 for v in elastic if v is not var}), var).xreplace({var: 0})
 
         Eu = [sum(Mu[i][j] * qdd[j] for j in range(n)) + bu[i] for i in range(n)]
+        Ku = [[at_reference(Eu[i], q[j]) for j in range(n)] for i in range(n)]
+        Cu = [[at_reference(Eu[i], qd[j]) for j in range(n)] for i in range(n)]
+        # these terms are inline expressions: their common subexpressions become temporaries
+        flat = [Vu] + bu + [Mu[i][j] for i in range(n) for j in range(i, n)] + [x for row in Ku + Cu for x in row]
+        reps, flat = sp.cse(flat, symbols=sp.numbered_symbols("_u"))
+        named = {}
+        for sym, e in reps:
+            named[sym] = prog.let(e.xreplace(named))
+        flat = iter([prog.let(e.xreplace(named)) for e in flat])
+        V = V + next(flat)
         for i in range(n):
-            for j in range(n):
-                KL[i][j] = KL[i][j] + prog.let(at_reference(Eu[i], q[j]))
-                CL[i][j] = CL[i][j] + prog.let(at_reference(Eu[i], qd[j]))
+            bt[i].append(next(flat))
+        for i in range(n):
+            for j in range(i, n):
+                Mt[i][j].append(next(flat))
+        for target in (KL, CL):  # in the order of flat: Ku, then Cu
+            for i in range(n):
+                for j in range(n):
+                    target[i][j] = target[i][j] + next(flat)
     M = [[sp.Add(*Mt[i][j]) for j in range(n)] for i in range(n)]
     b = [sp.Add(*bt[i]) for i in range(n)]
     return prog, (q, qd, qdd, P), dict(M=M, b=b, V=V, tip=tip, ML=ML, CL=CL, KL=KL, hL=hL)
