@@ -89,7 +89,7 @@ class BodyStructure:
     payload : bool
         The body carries a tip payload (mass and rotary inertia).
     geometric_stiffness : bool
-        Keep the axial shortening u in the energies (flexible bodies).
+        Keep the axial shortening u in the energies, through its second-order terms (flexible bodies).
     foreshortening : bool
         Keep u in the tip position reported by :func:`tip` (flexible bodies).
     """
