@@ -189,9 +189,11 @@ def check_sweeps(config: dict, source: str = "config/config.yaml", root=".") -> 
     ConfigError
         Naming ``source``, the key path (``sweeps.<name>....``), the expected and the actual value.
     """
-    from .sweeps import resolve_sweep
+    if not config.get("sweeps"):
+        return {}
+    from .sweeps import resolve_sweep  # (imports pandas: only for a config with sweeps)
 
-    return {name: resolve_sweep(name, spec, source, root) for name, spec in (config.get("sweeps") or {}).items()}
+    return {name: resolve_sweep(name, spec, source, root) for name, spec in config["sweeps"].items()}
 
 
 def check_config(config: dict, source: str = "config/config.yaml", root=".") -> dict:

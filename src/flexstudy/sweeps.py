@@ -170,7 +170,8 @@ class Sweep:
 
     def settings(self) -> dict:
         """Everything besides the point that determines a point's results (part of its key)."""
-        return {"analyses": self.analyses, "target": self.target, "efforts": self.efforts, "engine": self.engine}
+        engine = {k: v for k, v in self.engine.items() if k != "specialise"}  # equal results either way
+        return {"analyses": self.analyses, "target": self.target, "efforts": self.efforts, "engine": engine}
 
 
 def _num_list(v, where):

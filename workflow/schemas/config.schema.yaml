@@ -124,6 +124,7 @@ $defs:
         additionalProperties: false
         properties:
           tol: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+          specialise: {type: boolean, description: "Compile a Floquet kernel specialised for this sweep's system size (once per machine; faster later runs, equal results)."}
       block:
         type: object
         description: "Tile size (values per block) per grid axis; `sample`: sample points per block."

@@ -1,5 +1,6 @@
 """One block of a design-space sweep: its points' analyses, one Parquet file per analysis (rule sweep_block_<sweep>)."""
 
+import os
 import time
 from pathlib import Path
 
@@ -11,6 +12,15 @@ sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
 t0 = time.perf_counter()
 sw = resolve_sweep(sm.params.sweep, dict(sm.config["sweeps"][sm.params.sweep]), source="config", check=False)
+if sw.engine.get("specialise"):
+    # a Floquet kernel specialised for this sweep's closed-loop size: compiled once per machine, faster in
+    # every later run; bit-identical results (docs/performance.md)
+    from flexstudy.arms import arm_from_dict
+    from flexstudy.kernels import SPECIALISE_ENV, specialised_sizes
+
+    m = 2 * arm_from_dict(sw.arm_data, sw.arm_file).n
+    os.environ[SPECIALISE_ENV] = ",".join(str(k) for k in sorted(specialised_sizes() | {m}))
+    log.info("engine.specialise: %s = %s", SPECIALISE_ENV, os.environ[SPECIALISE_ENV])
 store = Path(sm.output[0]).parent.parent / "_store"
 res = compute_block(sw, list(sm.params.points), store=store, logger=log)
 meta = {"sweep": sw.name, "block": sm.wildcards.block, "points": len(sm.params.points), "computed": res["_computed"],
