@@ -30,8 +30,8 @@ studies:
   rr_two_flexible:
     arm: config/arms/rr_two_flexible.yaml
     # nonlinear check: the fast second modes have amplitudes ~1e-5 m, so the default atol (1e-12)
-    # floors the settle residual at ~1e-7; atol 1e-14 lowers it.  At most 12 periods (not settled
-    # by then: the verification table says so).
+    # floors the settle residual at ~1e-7; atol 1e-14 lowers it.  At most 12 periods (the verification
+    # table says how many it took).
     nonlinear: {max_periods: 12, atol: 1.0e-14}
     stability_map: {x: kp1, y: kd1, x_range: [0.0, 20.0], y_range: [0.0, 3.0], points: 40}  # N m/rad, N m s/rad
     omega_sweep: {omega_over_pi: [0.25, 2.0], points: 60}
