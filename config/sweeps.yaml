@@ -70,7 +70,8 @@ sweeps:
       omega_over_pi: {values: [1, 2]}
     target: {rho_d: 0.5}
     # a chain monodromy costs ~30 x a single-link one: |rho|max to 1e-7, designs to 1e-5
-    engine: {tol: 1.0e-7}
+    # (specialise: a Floquet kernel compiled for the 8 x 8 closed loop, once per machine; equal results)
+    engine: {tol: 1.0e-7, specialise: true}
     analyses:
       design:
         # four gains: the reference set scaled by the common factor nearest to 1 that meets rho_d
