@@ -91,3 +91,44 @@ def test_bad_sweep_input_stops_before_any_job(tmp_path):
     assert proc.returncode != 0
     assert "sweeps.smoke.axes.payload_mas: expected a numeric parameter of the arm" in proc.stderr
     assert not (tmp_path / "results").exists()
+
+
+def test_a_killed_sweep_resumes_and_loses_nothing(runs, tmp_path):
+    """SIGKILL while a block runs, then `snakemake --unlock` and the same command: the dataset equals the
+    uninterrupted run's, byte for byte, and the blocks that had finished are not run again."""
+    import os
+    import signal
+    import time
+
+    from test_workflow import _incomplete_markers
+
+    cfg = _config(runs["cfg"], "tiles_kill", block={"payload_mass": 1, "length": 1})  # 4 blocks of 2 rows
+    for attempt in range(4):
+        work = tmp_path / f"attempt{attempt}"
+        work.mkdir()
+        proc = subprocess.Popen(_snakemake_cmd(work, cfg, "-j1"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                env=_env(), start_new_session=True)
+        deadline = time.time() + 180
+        base = work / "results" / "sweeps" / "smoke"
+        while time.time() < deadline and proc.poll() is None:
+            done = list(base.glob("analysis=design/*.parquet")) if base.exists() else []
+            if len(done) >= 2 and _incomplete_markers(work):  # -j1: the first block has finished
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+        if _incomplete_markers(work):
+            break
+    assert _incomplete_markers(work), "no block was interrupted: the test would not exercise the resume"
+    # blocks run one at a time: every block with a design file but the last has finished
+    designs = sorted(base.glob("analysis=design/*.parquet"), key=lambda f: f.stat().st_mtime)
+    finished = {f: f.read_bytes() for d in designs[:-1] for f in base.glob(f"analysis=*/{d.name}")}
+    assert len(finished) >= 2
+    _run(work, cfg, "--unlock")
+    out = _run(work, cfg, "-j2")
+    log = out.stdout + out.stderr
+    assert log.count("rule sweep_block_smoke:") <= 4 - len(finished) // 2
+    for f, b in finished.items():
+        assert f.read_bytes() == b, f
+    assert _dataset_bytes(work)[1] == _dataset_bytes(runs["whole_j2"])[1]
