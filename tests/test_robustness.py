@@ -208,3 +208,24 @@ def test_case_block_inherits_after_the_workflows_validation():
             r = resolve_study(st, cid)["robustness"]
             if r is not None and "robustness" in st:
                 assert r["samples"] == st["robustness"]["samples"] and r["seed"] == st["robustness"]["seed"]
+
+
+def test_sampled_arm_recomputes_loaded_shapes():
+    """A sampled arm with loaded mode shapes equals the arm read from a file with the sampled values
+    (the loaded roots depend on the length and the payload, not only on the nominal arm)."""
+    import copy
+
+    from flexstudy.arms import arm_from_dict, read_yaml
+    from flexstudy.robustness import sampled_arm
+
+    d = read_yaml("config/arms/single_link.yaml")
+    d["modes"] = {"count": 2, "shape": "loaded"}
+    arm = arm_from_dict(d)
+    for values in ({"length": 0.8}, {"payload_mass": 0.3}, {"length": 1.0, "density": 2500.0}):
+        ref = copy.deepcopy(d)
+        ref["parameters"].update(values)
+        want = arm_from_dict(ref)
+        got = sampled_arm(arm, values)
+        np.testing.assert_array_equal(got.modes.beta_l, want.modes.beta_l)
+        np.testing.assert_array_equal(got.modes.m, want.modes.m)
+        np.testing.assert_array_equal(got.modes.k_star, want.modes.k_star)

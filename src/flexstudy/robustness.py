@@ -179,11 +179,29 @@ def sample_parameters(arm, parameters: dict, samples: int, seed: int, stream: in
 
 
 def sampled_arm(arm, values: dict):
-    """The arm with some parameters replaced (modal constants recomputed if ``length`` changes)."""
+    """The arm with some parameters replaced (modal constants recomputed where they depend on them).
+
+    Clamped-free shapes depend on ``length`` only. Loaded shapes (``modes.shape: loaded``, a tip point
+    mass on the hand-written kinds) also depend on ``payload_mass``, ``density`` and ``area``; their
+    roots are recomputed for the sampled values.
+    """
+    from .modes import TipLoad
+
     params = {**arm.params, **{k: float(v) for k, v in values.items()}}
     kw = {"params": params}
-    if params["length"] != arm.params["length"]:
-        kw["modes"] = modal_constants(params["length"], arm.modes.n_modes, list(arm.modes.beta_l))
+    shape = getattr(arm.modes, "shape", "clamped_free")
+    if shape == "clamped_free":
+        if params["length"] != arm.params["length"]:
+            kw["modes"] = modal_constants(params["length"], arm.modes.n_modes, list(arm.modes.beta_l))
+    elif shape == "loaded" and getattr(arm, "kind", "") != "chain":
+        deps = ("length", "payload_mass", "density", "area")
+        if any(params.get(k) != arm.params.get(k) for k in deps):
+            kw["modes"] = modal_constants(params["length"], arm.modes.n_modes, shape="loaded",
+                                          tip_load=TipLoad(mass=float(params.get("payload_mass", 0.0))),
+                                          mass_per_length=float(params["density"]) * float(params["area"]))
+    else:
+        raise ConfigError(f"arm '{arm.name}': sampled parameters of an arm with {shape!r} mode shapes "
+                          f"({getattr(arm, 'kind', '?')} model) are not supported; got {sorted(values)}")
     return dataclasses.replace(arm, **kw)
 
 
