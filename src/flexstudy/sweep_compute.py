@@ -56,7 +56,7 @@ import pandas as pd
 
 from .errors import ConfigError, FlexStudyError
 from .floquet import solve_floquet
-from .robustness import SampledArmsSystem
+from .armbatch import SampledArmsSystem
 from .sweeps import (ANALYSES, Sweep, arm_data_at, code_fingerprint, point_key, point_omega, point_target,
                      sweep_points)
 from .targets import decay_rate, resolve_target
@@ -93,7 +93,7 @@ def _fast_path(sw: Sweep) -> bool:
 def _arm_index(sw: Sweep, row: dict, arms: list, cache: dict, nominal) -> int:
     """Index in ``arms`` of the point's arm (built once per distinct parameter values)."""
     from .arms import arm_from_dict
-    from .robustness import sampled_arm
+    from .armbatch import sampled_arm
 
     key = repr([float(row[a.column]) for a in sw.axes if a.role == "parameter"])
     if key not in cache:
