@@ -19,14 +19,11 @@ links with three modes each); later runs take seconds.
 from __future__ import annotations
 
 import argparse
-import copy
 import time
 from pathlib import Path
 
-import numpy as np
-
 from flexstudy.arms import arm_from_dict, read_yaml
-from flexstudy.fe_beam import locked_chain_fe, single_link_as_chain
+from flexstudy.fe_beam import locked_reference, with_modes
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = [
@@ -35,24 +32,6 @@ EXAMPLES = [
     ("flexible link + rigid link (elbow 1 rad)", ROOT / "tests" / "data" / "loaded_flexible_rigid.yaml"),
     ("single_link (paper arm, 0.1 kg payload)", ROOT / "config" / "arms" / "single_link.yaml"),
 ]
-
-
-def variant(data: dict, shape: str, n: int) -> dict:
-    """The arm data with ``n`` modes of ``shape`` on every flexible body (no pinned beta_l)."""
-    d = copy.deepcopy(data)
-    if d["model"] == "chain":
-        for link in d["chain"]:
-            if link["body"]["kind"] == "flexible":
-                link["body"]["modes"] = {"count": n, "shape": shape}
-    else:
-        d["modes"] = {"count": n, "shape": shape}
-    return d
-
-
-def fe_reference(data: dict, elements: int) -> np.ndarray:
-    conf = [m["offset"] for m in data["motion"]]
-    chain = data["chain"] if data["model"] == "chain" else single_link_as_chain(data["parameters"])
-    return locked_chain_fe(chain, conf, elements=elements).frequencies(3)
 
 
 def main() -> None:
@@ -65,12 +44,12 @@ def main() -> None:
     print("| --- | --- | --- | --- | --- | --- |")
     for title, path in EXAMPLES:
         data = read_yaml(path)
-        ref = fe_reference(data, args.elements)
+        ref = locked_reference(data, args.elements)
         print(f"| {title} | FE, {args.elements} elements per link | | "
               + " | ".join(f"{w:.5g}" for w in ref) + " |")
         for shape in ("clamped_free", "loaded"):
             for n in range(1, args.modes + 1):
-                f = arm_from_dict(variant(data, shape, n), str(path)).locked_frequencies()[:3]
+                f = arm_from_dict(with_modes(data, shape, n), str(path)).locked_frequencies()[:3]
                 cells = [f"{w:.5g} ({100 * (w / r - 1):+.3f} %)" for w, r in zip(f, ref)]
                 cells += ["–"] * (3 - len(cells))
                 print(f"| | {shape} | {n} | " + " | ".join(cells) + " |", flush=True)

@@ -14,7 +14,7 @@ import pytest
 
 from flexstudy import ConfigError
 from flexstudy.arms import arm_from_dict, read_yaml
-from flexstudy.fe_beam import locked_chain_fe, single_link_as_chain
+from flexstudy.fe_beam import locked_chain_fe, locked_reference, with_modes
 from flexstudy.modes import TipLoad, clamped_free_roots, loaded_frequency_equation, loaded_roots, modal_constants
 
 DATA = Path(__file__).parent / "data"
@@ -94,23 +94,6 @@ def test_loaded_shapes_are_the_eigenfunctions_of_the_loaded_beam(load):
 # -- locked-joint frequencies of the assumed-mode models against the FE model --------------------
 
 
-def _variant(data, shape, n):
-    d = copy.deepcopy(data)
-    if d["model"] == "chain":
-        for link in d["chain"]:
-            if link["body"]["kind"] == "flexible":
-                link["body"]["modes"] = {"count": n, "shape": shape}
-    else:
-        d["modes"] = {"count": n, "shape": shape}
-    return d
-
-
-def _fe_reference(data):
-    conf = [m["offset"] for m in data["motion"]]
-    chain = data["chain"] if data["model"] == "chain" else single_link_as_chain(data["parameters"])
-    return locked_chain_fe(chain, conf, elements=100).frequencies(3)
-
-
 @pytest.fixture(scope="module")
 def examples():
     """The arm data and FE reference frequencies (rad/s) of the locked-chain examples."""
@@ -119,7 +102,7 @@ def examples():
                        ("flexible_rigid", DATA / "loaded_flexible_rigid.yaml"),
                        ("single_link", ARMS / "single_link.yaml")]:
         data = read_yaml(path)
-        out[name] = (data, _fe_reference(data))
+        out[name] = (data, locked_reference(data, elements=100))
     return out
 
 
@@ -132,7 +115,7 @@ def test_fe_reference_of_the_issue_arm(examples):
 @pytest.mark.parametrize("name, frequencies", [("two_flexible", 2), ("flexible_rigid", 2), ("single_link", 2)])
 def test_loaded_modes_at_n2_within_half_a_percent(examples, name, frequencies):
     data, ref = examples[name]
-    f = arm_from_dict(_variant(data, "loaded", 2)).locked_frequencies()[:frequencies]
+    f = arm_from_dict(with_modes(data, "loaded", 2)).locked_frequencies()[:frequencies]
     np.testing.assert_allclose(f, ref[:frequencies], rtol=5e-3)
 
 
@@ -141,14 +124,14 @@ def test_loaded_modes_at_n2_within_half_a_percent(examples, name, frequencies):
                    "+0.10 % at N = 3 (docs/chains.md, loaded mode shapes)")
 def test_loaded_modes_third_frequency_of_two_flexible_links_at_n2(examples):
     data, ref = examples["two_flexible"]
-    f = arm_from_dict(_variant(data, "loaded", 2)).locked_frequencies()[:3]
+    f = arm_from_dict(with_modes(data, "loaded", 2)).locked_frequencies()[:3]
     np.testing.assert_allclose(f, ref, rtol=5e-3)
 
 
 @pytest.mark.parametrize("name", ["two_flexible", "flexible_rigid"])
 def test_loaded_modes_beat_clamped_free_on_the_first_two_frequencies(examples, name):
     data, ref = examples[name]
-    err = {s: np.abs(arm_from_dict(_variant(data, s, 2)).locked_frequencies()[:2] / ref[:2] - 1)
+    err = {s: np.abs(arm_from_dict(with_modes(data, s, 2)).locked_frequencies()[:2] / ref[:2] - 1)
            for s in ("clamped_free", "loaded")}
     assert np.all(err["loaded"] < err["clamped_free"])
     assert err["clamped_free"][0] > 5e-3  # the issue's complaint: +2.3 % / +1.9 % on omega_1 at N = 2
@@ -156,7 +139,7 @@ def test_loaded_modes_beat_clamped_free_on_the_first_two_frequencies(examples, n
 
 def test_outboard_load_follows_a_stated_configuration(examples):
     # the loaded shapes in the stated configuration are the exact locked-chain modes there
-    data = _variant(examples["flexible_rigid"][0], "loaded", 1)
+    data = with_modes(examples["flexible_rigid"][0], "loaded", 1)
     data["chain"][0]["body"]["modes"]["configuration"] = [-0.5]
     fe = locked_chain_fe(data["chain"], [0.0, -0.5], elements=100).frequencies(1)
     data["motion"][1]["offset"] = -0.5
@@ -194,7 +177,7 @@ def test_unknown_shape_rejected_by_the_schema(single_link_data):
 
 
 def test_chain_configuration_checked(examples):
-    data = _variant(examples["flexible_rigid"][0], "loaded", 1)
+    data = with_modes(examples["flexible_rigid"][0], "loaded", 1)
     data["chain"][0]["body"]["modes"]["configuration"] = [0.1, 0.2]
     with pytest.raises(ConfigError, match=r"^a\.yaml: chain\[0\]\.body\.modes\.configuration: expected 1 value\(s\).*got 2"):
         arm_from_dict(data, "a.yaml")

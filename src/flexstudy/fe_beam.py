@@ -33,7 +33,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["beam_element", "LockedChainFE", "locked_chain_fe", "single_link_as_chain"]
+__all__ = ["beam_element", "LockedChainFE", "locked_chain_fe", "single_link_as_chain", "with_modes",
+           "locked_reference"]
 
 
 def beam_element(EI: float, EA: float, mu: float, le: float):
@@ -267,3 +268,25 @@ def single_link_as_chain(params: dict) -> list:
             "payload": {"mass": params.get("payload_mass", 0.0)},
         },
     }]
+
+
+def with_modes(data: dict, shape: str, n: int) -> dict:
+    """A copy of arm-file content with ``n`` modes of ``shape`` on every flexible body (no pinned beta_l)."""
+    import copy
+
+    d = copy.deepcopy(data)
+    if d["model"] == "chain":
+        for link in d["chain"]:
+            if link["body"]["kind"] == "flexible":
+                link["body"]["modes"] = {"count": n, "shape": shape}
+    else:
+        d["modes"] = {"count": n, "shape": shape}
+    return d
+
+
+def locked_reference(data: dict, elements: int = 100, count: int = 3) -> np.ndarray:
+    """The first ``count`` frequencies (rad/s) of an arm file's FE model with its joints locked at the motion's
+    offsets (a single-link arm as a one-link chain)."""
+    conf = [m["offset"] for m in data["motion"]]
+    chain = data["chain"] if data["model"] == "chain" else single_link_as_chain(data["parameters"])
+    return locked_chain_fe(chain, conf, elements=elements).frequencies(count)
