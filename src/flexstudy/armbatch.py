@@ -17,7 +17,7 @@ import numpy as np
 from .errors import ConfigError
 from .modes import modal_constants
 
-__all__ = ["sampled_arm", "SampledArmsSystem"]
+__all__ = ["sampled_arm", "SampledArmsSystem", "parameter_bounds"]
 
 #: time grids whose per-arm matrices :class:`SampledArmsSystem` keeps
 _GRIDS_KEPT = 6
@@ -128,3 +128,27 @@ class SampledArmsSystem:
     def trace(self, t):
         Minv, C, _ = self._parts(t)
         return -np.einsum("tbij,tbji->tb", Minv, C + self.kd[None])
+
+
+def parameter_bounds(arm, name: str) -> tuple[float, bool]:
+    """Lower bound of an arm parameter and whether it is strict, from the arm schema.
+
+    ``positive`` parameters must stay > 0, ``nonnegative`` ones >= 0; a parameter the schema does
+    not bound keeps the sign of its nominal value.
+    """
+    from .validation import load_schema
+
+    defs = load_schema("arm").get("$defs", {})
+    prop = defs.get(getattr(arm, "kind", ""), {}).get("properties", {}).get(name, {})
+    ref = prop.get("$ref", "").rsplit("/", 1)[-1]
+    spec = {**defs.get(ref, {}), **prop} if ref else prop
+    if "exclusiveMinimum" in spec:
+        return float(spec["exclusiveMinimum"]), True
+    if "minimum" in spec:
+        return float(spec["minimum"]), False
+    nominal = float(arm.params[name])
+    if nominal > 0:
+        return 0.0, True
+    if nominal == 0:
+        return 0.0, False
+    return -math.inf, False

@@ -137,7 +137,7 @@ def resolve_schedule(study: dict) -> dict | None:
 
 def _check_uncertainty(arm, spec: dict, source: str, key: str) -> None:
     """Parameter names and ranges of a robustness block (names must be numeric parameters of the arm)."""
-    from .robustness import parameter_bounds
+    from .armbatch import parameter_bounds
 
     numeric = {k for k, v in arm.params.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     for name, u in spec["parameters"].items():

@@ -37,7 +37,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .armbatch import SampledArmsSystem, sampled_arm
+from .armbatch import SampledArmsSystem, parameter_bounds, sampled_arm
 from .errors import ConfigError
 from .floquet import solve_floquet
 from .schedule import correct_gains
@@ -83,30 +83,6 @@ def engine_options(engine: dict | None, tol: float = ENGINE_TOL) -> dict:
     else:
         out.pop("tol", None)
     return out
-
-
-def parameter_bounds(arm, name: str) -> tuple[float, bool]:
-    """Lower bound of an arm parameter and whether it is strict, from the arm schema.
-
-    ``positive`` parameters must stay > 0, ``nonnegative`` ones >= 0; a parameter the schema does
-    not bound keeps the sign of its nominal value.
-    """
-    from .validation import load_schema
-
-    defs = load_schema("arm").get("$defs", {})
-    prop = defs.get(getattr(arm, "kind", ""), {}).get("properties", {}).get(name, {})
-    ref = prop.get("$ref", "").rsplit("/", 1)[-1]
-    spec = {**defs.get(ref, {}), **prop} if ref else prop
-    if "exclusiveMinimum" in spec:
-        return float(spec["exclusiveMinimum"]), True
-    if "minimum" in spec:
-        return float(spec["minimum"]), False
-    nominal = float(arm.params[name])
-    if nominal > 0:
-        return 0.0, True
-    if nominal == 0:
-        return 0.0, False
-    return -math.inf, False
 
 
 def sample_parameters(arm, parameters: dict, samples: int, seed: int, stream: int = 0) -> pd.DataFrame:
