@@ -95,7 +95,9 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     counts = _job_counts(out)
     cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]
     n_cases = sum(len(st["cases"]) for st in cfg.values())
-    assert counts.get("taguchi") == n_cases, counts
+    # the designs: one job per study, one log and three files per case
+    assert {r for r in counts if r.startswith("taguchi_")} == {f"taguchi_{s}" for s in cfg}, counts
+    assert "taguchi" not in counts and n_cases == 11
     # the closed-loop responses, the nonlinear check, the maps: one job per study
     for prefix, key in (("response_", None), ("nonlinear_", None), ("stability_maps_", "stability_map")):
         assert {r for r in counts if r.startswith(prefix)} == {f"{prefix}{s}" for s, st in cfg.items()
@@ -118,7 +120,8 @@ def test_configfile_selects_exactly_its_studies_in_an_empty_directory(tmp_path):
     assert _job_studies(out) == set(yaml.safe_load(examples.read_text())["studies"]), out[-3000:]
     smoke = _run(tmp_path, "-n", configfile=SMOKE)
     assert _job_studies(smoke) == {"single_link", "tr_manipulator"}
-    assert _job_counts(smoke)["taguchi"] == 2  # one case per study, not the papers' eleven
+    assert {r for r in _job_counts(smoke) if r.startswith("taguchi_")} == {"taguchi_single_link", "taguchi_tr_manipulator"}
+    assert "logs/single_link/taguchi/2pi.log" in smoke and "logs/single_link/taguchi/4pi.log" not in smoke  # one case
     assert not (tmp_path / "results").exists()
 
 
@@ -130,7 +133,7 @@ def test_default_config_runs_from_an_empty_directory(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]
     assert _job_studies(proc.stdout) == set(cfg)
-    assert _job_counts(proc.stdout)["taguchi"] == sum(len(st["cases"]) for st in cfg.values())
+    assert {r for r in _job_counts(proc.stdout) if r.startswith("taguchi_")} == {f"taguchi_{s}" for s in cfg}
 
 
 def test_data_contract(smoke_run):
@@ -303,14 +306,14 @@ def test_changing_one_arm_reruns_only_its_study(smoke_run, tmp_path):
 def test_slurm_profile_parses_and_dry_run_lists_jobs(tmp_path):
     profile = yaml.safe_load((ROOT / "profiles" / "slurm" / "config.yaml").read_text())
     assert profile["executor"] == "slurm"
-    assert "taguchi" in profile["set-resources"]
+    assert "set-resources" not in profile  # the rules declare their own runtime and memory
     # the plugin is pinned in environment-cluster.txt; without it the same dry run with the local
     # executor still parses every other key of the profile (resources, groups, retries)
     plugin = importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None
     extra = () if plugin else ("--executor", "local")
     out = _run(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), *extra, "-n")
     counts = _job_counts(out)
-    for rule in ("taguchi", "response_single_link", "tables_single_link", "figures_single_link"):
+    for rule in ("taguchi_single_link", "response_single_link", "tables_single_link", "figures_single_link"):
         assert counts.get(rule, 0) >= 1, (rule, counts)
     if plugin:
         assert "slurm" in out.lower()

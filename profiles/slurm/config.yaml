@@ -13,10 +13,6 @@ default-resources:
   mem_mb: 2000
   runtime: 10          # minutes
   cpus_per_task: 1
-set-resources:
-  taguchi:
-    runtime: 30
-    mem_mb: 4000
 # design-space sweeps (docs/sweeps.md): 8 blocks of points per cluster job (the rules' group
 # `sweep_blocks`); each block is one process over its points
 group-components:

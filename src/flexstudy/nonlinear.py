@@ -41,11 +41,15 @@ linear proxy that may stop the run early, but it never makes a run converged by
 itself (``stop`` says which criterion ended the run).
 
 ``accelerate=True`` (the default) replaces the plain update
-:math:`x_{k+1}(0) = x_k(T)` by the Newton-Picard shooting update
-:math:`x_{k+1}(0) = x_k(0) + (I - \\Phi)^{-1}(x_k(T) - x_k(0))` with the
-monodromy :math:`\\Phi` of the *linear* closed loop (a quasi-Newton step; the
-error contracts by roughly the size of the nonlinearity per period instead of
-by :math:`|\\rho|_{\\max}`, which matters for :math:`|\\rho|_{\\max} = 0.9`).
+:math:`x_{k+1}(0) = x_k(T)` by a quasi-Newton (shooting) step on
+:math:`G(x) = x - \\varphi_T(x)`, :math:`x_{k+1}(0) = x_k(0) - B_k^{-1}G(x_k(0))`.
+:math:`B_0 = I - \\Phi` with the monodromy :math:`\\Phi` of the *linear* closed
+loop (the Newton-Picard step, whose error contracts by roughly the size of the
+nonlinearity per period instead of by :math:`|\\rho|_{\\max}`, which matters for
+:math:`|\\rho|_{\\max} = 0.9`), and each later :math:`B_k` is Broyden's update of
+:math:`B_{k-1}` from the secant of the last step, so the convergence becomes
+superlinear also where the nonlinearity is large (T-R at 8 pi: 12 periods with
+:math:`B_k = B_0`).
 Every period is still a genuine trajectory of the nonlinear equations; the
 returned period is periodic to :math:`r_k`.  If a shooting step does not reduce
 the defect, the run falls back to plain iteration.  The contraction criterion
@@ -341,6 +345,7 @@ def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int =
     period = 2.0 * np.pi / omega
     grid = np.linspace(0.0, period, points)
     history, nfev, plain = [], 0, 0
+    B, step, g_last = lhs.copy(), None, None  # B ~ dG/dx, from I - Phi of the linear loop
     stop, sol, prev = "max_periods", None, np.inf
     t_start = time.perf_counter()
     for k in range(1, periods + 1):
@@ -368,7 +373,12 @@ def simulate_nonlinear(arm, omega: float, gains: dict | None, x0, periods: int =
         if k == periods:
             break
         if use_newton and resid < prev:
-            x = x + np.linalg.solve(lhs, x_end - x)
+            g = x - x_end  # the shooting function G(x) = x - phi_T(x) at this period's start
+            if step is not None:  # Broyden's ("good") update of B from the last step's secant
+                B += np.outer((g - g_last) - B @ step, step) / (step @ step)
+            step = -np.linalg.solve(B, g)
+            g_last = g
+            x = x + step
         else:
             if use_newton:
                 log.info("the shooting step did not reduce the defect: plain iteration from here")

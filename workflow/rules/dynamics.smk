@@ -15,24 +15,32 @@ rule modal_constants:
         "../scripts/modal_constants.py"
 
 
-rule taguchi:
-    input:
-        arm=lambda w: arm_file(w.study),
-    output:
-        trials="results/{study}/taguchi/{case}.parquet",
-        levels="results/{study}/taguchi_levels/{case}.parquet",
-        gains="results/{study}/gains/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-    priority: 50  # every analysis of a case waits for its design: start these first
-    log:
-        "logs/{study}/taguchi/{case}.log",
-    resources:
-        runtime=30,
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/taguchi.py"
+# One job per study for the iterated Taguchi designs of its cases (each case on its own: a case's
+# design depends on its Omega, target and levels only).  One process per study, because a design
+# costs less than a process start with the engine (about 1.5 s); one log file per case.
+for _sid in STUDIES:
+
+    rule:
+        name:
+            f"taguchi_{_sid}"
+        input:
+            arm=arm_file(_sid),
+        output:
+            trials=case_files("taguchi", cases_of([_sid])),
+            levels=case_files("taguchi_levels", cases_of([_sid])),
+            gains=case_files("gains", cases_of([_sid])),
+        params:
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+        priority: 50  # every analysis of a case waits for its design: start these first
+        log:
+            [f"logs/{_sid}/taguchi/{c}.log" for c in STUDIES[_sid]["cases"]],
+        resources:
+            runtime=30,
+            mem_mb=4000,
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/taguchi.py"
 
 
 # One job per study for the closed loops of its designed cases: the Floquet multipliers (uncontrolled,

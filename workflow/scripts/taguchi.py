@@ -1,18 +1,20 @@
-"""Iterated Taguchi design of the PD gains for one case (rule taguchi)."""
+"""Iterated Taguchi design of the PD gains, every case of a study, each on its own (rule
+taguchi_<study>; one log and three Parquet files per case)."""
 
 from flexstudy import load_arm
 from flexstudy.io import setup_logging, write_parquet
 from flexstudy.study import design_gains
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
-log = setup_logging(sm.log[0])
 arm = load_arm(sm.input.arm)
-c = sm.params.case
-log.info("arm %s, case %s: Omega = %.10g rad/s, rho_d = %g, %d iterations", arm.name, c["case"], c["omega"], c["rho_d"], c["iterations"])
-trials, levels, gains = design_gains(arm, c["case"], c["omega"], c["rho_d"], c["levels"], c["iterations"],
-                                     tol=c["tolerance"], refine=c["refine"], logger=log)
-log.info("designed gains:\n%s", gains.T.to_string())
-meta = {"arm": arm.name, "case": c["case"], "omega": c["omega"], "rho_d": c["rho_d"]}
-write_parquet(trials, sm.output.trials, metadata=meta)
-write_parquet(levels, sm.output.levels, metadata=meta)
-write_parquet(gains, sm.output.gains, metadata=meta)
+for j, c in enumerate(sm.params.cases):
+    log = setup_logging(sm.log[j])
+    log.info("arm %s, case %s: Omega = %.10g rad/s, rho_d = %g, %d iterations", arm.name, c["case"], c["omega"],
+             c["rho_d"], c["iterations"])
+    trials, levels, gains = design_gains(arm, c["case"], c["omega"], c["rho_d"], c["levels"], c["iterations"],
+                                         tol=c["tolerance"], refine=c["refine"], logger=log)
+    log.info("designed gains:\n%s", gains.T.to_string())
+    meta = {"arm": arm.name, "case": c["case"], "omega": c["omega"], "rho_d": c["rho_d"]}
+    write_parquet(trials, sm.output.trials[j], metadata=meta)
+    write_parquet(levels, sm.output.levels[j], metadata=meta)
+    write_parquet(gains, sm.output.gains[j], metadata=meta)
