@@ -56,9 +56,9 @@ class ClosedLoopSystem:
         Minv = np.linalg.inv(M)  # (nt, n, n)
         return Minv, C, K, h
 
-    def P(self, t):
-        """State matrix :math:`P(t)`, shape (nt, B, 2n, 2n)."""
-        Minv, C, K, _ = self._parts(t)
+    def P(self, t, parts=None):
+        """State matrix :math:`P(t)`, shape (nt, B, 2n, 2n) (``parts``: :meth:`_parts` at ``t``, if known)."""
+        Minv, C, K, _ = self._parts(t) if parts is None else parts
         n = self.arm.n
         nt, b = Minv.shape[0], self.batch
         out = np.zeros((nt, b, 2 * n, 2 * n))
@@ -105,9 +105,9 @@ class ClosedLoopSystem:
         Minv, C, _, _ = self._parts(t)
         return -np.einsum("tij,tbji->tb", Minv, C[:, None] + self.kd[None])
 
-    def f(self, t):
+    def f(self, t, parts=None):
         """Forcing :math:`f(t)`, shape (nt, 2n) (the same for every batch entry)."""
-        Minv, _, _, h = self._parts(t)
+        Minv, _, _, h = self._parts(t) if parts is None else parts
         n = self.arm.n
         out = np.zeros((Minv.shape[0], 2 * n))
         out[:, n:] = np.einsum("tij,tj->ti", Minv, h)
@@ -115,8 +115,9 @@ class ClosedLoopSystem:
 
     def P_augmented(self, t):
         """Matrix of the augmented system :math:`[x; 1]' = [[P, f], [0, 0]][x; 1]`, (nt, B, 2n+1, 2n+1)."""
-        Pt = self.P(t)
-        ft = self.f(t)
+        parts = self._parts(t)  # M_L, its inverse and the rest once for both blocks
+        Pt = self.P(t, parts)
+        ft = self.f(t, parts)
         nt, b, m, _ = Pt.shape
         out = np.zeros((nt, b, m + 1, m + 1))
         out[:, :, :m, :m] = Pt
