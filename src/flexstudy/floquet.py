@@ -127,6 +127,8 @@ MAX_STEPS = 2**21
 #: Cache of affine pieces across calls (same arm, Omega and time grid), bytes.
 _RAW_LIMIT = 2**27
 _RAW_CACHE: OrderedDict = OrderedDict()
+#: Bytes held by ``_RAW_CACHE`` (kept with it: summing the entries at every insertion was quadratic).
+_RAW_BYTES = [0]
 
 
 def _cached(aff, tag, compute):
@@ -143,11 +145,14 @@ def _cached(aff, tag, compute):
     g = compute()
     if g.nbytes <= _RAW_LIMIT // 8:
         # kept writable: the kernels, their only readers, are compiled for writable arrays alone
+        replaced = _RAW_CACHE.pop(full, None)
+        if replaced is not None:
+            _RAW_BYTES[0] -= replaced[1].nbytes
         _RAW_CACHE[full] = (owner, g)
-        total = sum(v[1].nbytes for v in _RAW_CACHE.values())
-        while total > _RAW_LIMIT and len(_RAW_CACHE) > 1:
+        _RAW_BYTES[0] += g.nbytes
+        while _RAW_BYTES[0] > _RAW_LIMIT and len(_RAW_CACHE) > 1:
             _, (_, old) = _RAW_CACHE.popitem(last=False)
-            total -= old.nbytes
+            _RAW_BYTES[0] -= old.nbytes
     return g
 
 

@@ -193,23 +193,19 @@ def omega_sweep(arm, omegas, gains=None, uncontrolled: bool = True, *, tol: floa
         table[i] = [float(gs[g]) for g in names]
     batch = {g: table[:, j] for j, g in enumerate(names)}
     t0 = time.perf_counter()
-    frames = []
-    for w in om:
-        r = floquet(arm, float(w), batch, steps=steps, method=method, tol=tol)
-        f = pd.DataFrame({
-            "omega": float(w),
-            "omega_over_pi": float(w) / np.pi,
-            "controller": [c[0] for c in ctrl],
-            "case": pd.array([c[1] for c in ctrl], dtype="string"),
-        })
-        for j, g in enumerate(names):
-            f[g] = table[:, j]
-        f["rho_max"] = r.rho_max
-        f["rho_max_error_estimate"] = r.error_estimate
-        f["liouville_residual"] = r.liouville_residual
-        f["steps"] = r.steps_used.astype(np.int64)
-        frames.append(f)
-    df = pd.concat(frames, ignore_index=True)
+    results = [floquet(arm, float(w), batch, steps=steps, method=method, tol=tol) for w in om]
+    k = len(ctrl)
+    df = pd.DataFrame({
+        "omega": np.repeat(om, k),
+        "omega_over_pi": np.repeat(om / np.pi, k),
+        "controller": [c[0] for c in ctrl] * om.size,
+        "case": pd.array([c[1] for c in ctrl] * om.size, dtype="string"),
+        **{g: np.tile(table[:, j], om.size) for j, g in enumerate(names)},
+        "rho_max": np.concatenate([r.rho_max for r in results]),
+        "rho_max_error_estimate": np.concatenate([r.error_estimate for r in results]),
+        "liouville_residual": np.concatenate([r.liouville_residual for r in results]),
+        "steps": np.concatenate([r.steps_used for r in results]).astype(np.int64),
+    })
     df.attrs.update(seconds=time.perf_counter() - t0, tol=float(tol))
     logger.info("omega sweep: %d frequencies x %d controllers in %.2f s", om.size, len(ctrl), df.attrs["seconds"])
     return df
