@@ -2,7 +2,6 @@
 byte-identical reruns (-j1 vs -j2), safe interruption, and rerun scoping."""
 
 import hashlib
-import importlib.util
 import os
 import shutil
 import signal
@@ -94,10 +93,9 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     out = _run(tmp_path, "-n", "-j2", configfile=ROOT / "config" / "config.yaml")
     counts = _job_counts(out)
     cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]
-    n_cases = sum(len(st["cases"]) for st in cfg.values())
-    # the designs: one job per study, one log and three files per case
+    # the designs: one job per study (one log and three files per case)
     assert {r for r in counts if r.startswith("taguchi_")} == {f"taguchi_{s}" for s in cfg}, counts
-    assert "taguchi" not in counts and n_cases == 11
+    assert all(counts[f"taguchi_{s}"] == 1 for s in cfg), counts
     # the closed-loop responses, the nonlinear check, the maps: one job per study
     for prefix, key in (("response_", None), ("nonlinear_", None), ("stability_maps_", "stability_map")):
         assert {r for r in counts if r.startswith(prefix)} == {f"{prefix}{s}" for s, st in cfg.items()
@@ -307,19 +305,11 @@ def test_slurm_profile_parses_and_dry_run_lists_jobs(tmp_path):
     profile = yaml.safe_load((ROOT / "profiles" / "slurm" / "config.yaml").read_text())
     assert profile["executor"] == "slurm"
     assert "set-resources" not in profile  # the rules declare their own runtime and memory
-    # the plugin is pinned in environment-cluster.txt; without it the same dry run with the local
-    # executor still parses every other key of the profile (resources, groups, retries)
-    plugin = importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None
-    extra = () if plugin else ("--executor", "local")
-    out = _run(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), *extra, "-n")
+    out = _run(tmp_path, "--profile", str(ROOT / "profiles" / "slurm"), "-n")
     counts = _job_counts(out)
     for rule in ("taguchi_single_link", "response_single_link", "tables_single_link", "figures_single_link"):
         assert counts.get(rule, 0) >= 1, (rule, counts)
-    if plugin:
-        assert "slurm" in out.lower()
-    pins = (ROOT / "environment-cluster.txt").read_text().splitlines()
-    assert "-r environment.txt" in pins
-    assert any(p.startswith("snakemake-executor-plugin-slurm==") for p in pins), pins
+    assert "slurm" in out.lower()
 
 
 def test_hifi_target_is_its_own_dag(tmp_path):

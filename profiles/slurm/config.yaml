@@ -1,4 +1,4 @@
-# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm: pip install -r environment-cluster.txt).
+# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in environment.txt).
 #   snakemake --profile profiles/slurm
 # Set your account/partition below (or with --default-resources on the command line).
 executor: slurm
