@@ -1,0 +1,89 @@
+"""What a no-op run costs, next to what Snakemake itself costs for a workflow that does nothing.
+
+Times, alternating and median of ``--runs`` each, in one process tree:
+
+* ``import``: ``python -c "import snakemake.cli"`` (Snakemake's own import);
+* ``trivial``: a no-op of a 30-job workflow with one rule, a script, no config;
+* ``trivial+params``: the same with a ``params:`` entry per job.  With pandas installed, Snakemake's
+  params rerun trigger imports pandas to serialise the params (``persistence._serialize_param_pandas``),
+  so every workflow with params and pandas pays that import;
+* ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done).
+
+Usage (from the repository root, after a complete run)::
+
+    python benchmarks/noop.py [--runs 7]
+
+Prints the medians, each ratio to ``import`` and ``flexstudy`` over ``trivial+params``, and the
+reference workload (``reference_workload.py``) before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from reference_workload import reference_seconds
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
+
+RULES = """
+rule all:
+    input: expand("out/{{i}}.txt", i=range(30))
+
+rule one:
+    output: "out/{{i}}.txt"
+{params}    script: "s.py"
+"""
+
+
+def _trivial(folder: Path, params: bool) -> Path:
+    folder.mkdir(parents=True)
+    extra = '    params: case=lambda w: {"case": w.i, "omega": 2.0}\n' if params else ""
+    (folder / "Snakefile").write_text(RULES.format(params=extra))
+    (folder / "s.py").write_text('open(snakemake.output[0], "w").write("x")\n')
+    subprocess.run([SNAKEMAKE, "-j1", "-q"], cwd=folder, check=True, capture_output=True)
+    return folder
+
+
+def _time(cmd, cwd) -> float:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
+    return dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=7)
+    args = ap.parse_args()
+    ref0 = reference_seconds()
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = {
+            "import": ([sys.executable, "-c", "import snakemake.cli"], ROOT),
+            "trivial": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "plain", False)),
+            "trivial+params": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "params", True)),
+            "flexstudy": ([SNAKEMAKE, "-j2", "-q"], ROOT),
+        }
+        out = _time(*cases["flexstudy"])  # warm-up, and the check that nothing is to be done
+        times = {k: [] for k in cases}
+        for _ in range(args.runs):
+            for k, (cmd, cwd) in cases.items():
+                times[k].append(_time(cmd, cwd))
+    ref1 = reference_seconds()
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print(f"reference workload: {ref0:.3f} s before, {ref1:.3f} s after (warm-up no-op {out:.2f} s)")
+    for k, m in med.items():
+        print(f"{k:16s} median {m:6.3f} s  ({m / med['import']:.2f} x import)")
+    print(f"flexstudy / trivial+params: {med['flexstudy'] / med['trivial+params']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
