@@ -233,20 +233,28 @@ def closed_loop_rhs(arm, omega: float, gains: dict | None, forcing_scale: float 
     def rhs(t, x):
         x = np.asarray(x, dtype=float)
         X = x.reshape(2 * n, -1)
+        k = X.shape[1]
         qR, qdR, qddR = arm.fundamental(t, omega)  # (1, n) each
-        y, yd = X[:n].T, X[n:].T  # (k, n)
         # one call of mass/bias for the rigid motion (row 0, gives tau^R) and the k states
-        q = np.vstack([qR, qR + y])
-        qd = np.vstack([qdR, qdR + yd])
+        q = np.empty((k + 1, n))
+        qd = np.empty((k + 1, n))
+        q[0], qd[0] = qR[0], qdR[0]
+        q[1:] = qR[0] + X[:n].T
+        qd[1:] = qdR[0] + X[n:].T
         M = arm.mass(q)
         b = arm.bias(q, qd)
         rigid = M[0] @ qddR[0] + b[0]  # tau^R on the actuated rows, -h_L on the elastic ones
-        Q = np.zeros_like(y)
-        Q[:, :a] = rigid[:a] - y[:, :a] @ kpa.T - yd[:, :a] @ kda.T
+        Q = np.zeros((k, n))
+        Q[:, :a] = rigid[:a] - X[:a].T @ kpa.T - X[n:n + a].T @ kda.T
         if feed:
             Q[:, a:] = feed * rigid[a:]
-        qdd = np.linalg.solve(M[1:], (Q - b[1:])[..., None])[..., 0]
-        out = np.vstack([yd.T, (qdd - qddR).T])
+        if k == 1:  # the integrator's calls: one state
+            qdd = np.linalg.solve(M[1], Q[0] - b[1])[None]
+        else:
+            qdd = np.linalg.solve(M[1:], (Q - b[1:])[..., None])[..., 0]
+        out = np.empty((2 * n, k))
+        out[:n] = X[n:]
+        out[n:] = (qdd - qddR).T
         return out if x.ndim == 2 else out[:, 0]
 
     def applied(t, y, dy):
