@@ -8,7 +8,7 @@ studies:
     # (results/single_link/stability/<case>.parquet, results/figures/single_link_stability_<case>.png).
     # The ranges contain the Taguchi path of every case (middle levels kp1 5..37.5, kd1 3.75..30.75)
     # and the paper's gains (Table VI); the rule widens them if a path or a marked point falls outside.
-    stability_map: {x: kp1, y: kd1, x_range: [0.0, 50.0], y_range: [0.0, 35.0], points: 120}  # N m/rad, N m s/rad
+    stability_map: {x: kp1, y: kd1, x_range: [0.0, 50.0], y_range: [0.0, 35.0], points: 100}  # N m/rad, N m s/rad
     # |rho|max of the uncontrolled arm and of the designed gains of every case versus Omega
     omega_sweep: {omega_over_pi: [0.5, 14.0], points: 300}
     # Designs an engineer can deploy (docs/designs.md): gains scheduled over Omega
@@ -76,8 +76,8 @@ studies:
     reference: tr_2022
     # |rho|max over a kp1 x kd1 grid per case, kp2 and kd2 at the case's designed values
     # (Taguchi path kp1 3..13.5, kd1 5..30; paper's kp1 7.3..14.8, kd1 6.2..28.4).  A T-R
-    # monodromy (6 states, >= 1024 steps) costs ~4x a single-link one: 120 x 120 is ~30 s per case.
-    stability_map: {x: kp1, y: kd1, x_range: [0.0, 20.0], y_range: [0.0, 35.0], points: 120}  # N/m, N s/m
+    # monodromy (6 states) costs ~3x a single-link one: 100 x 100 is 0.5-2 s per case.
+    stability_map: {x: kp1, y: kd1, x_range: [0.0, 20.0], y_range: [0.0, 35.0], points: 100}  # N/m, N s/m
     omega_sweep: {omega_over_pi: [0.5, 10.0], points: 300}
     # gains scheduled over Omega for one decay rate, sigma_d = ln(0.4)/2 1/s: rho_d = 0.4 at pi
     # (the 1pi case) rising to exp(-0.4581 * 2/9) = 0.903 at 9 pi, close to the paper's 0.9 there
