@@ -56,6 +56,7 @@ rule schedule:
         cases=lambda w: list(STUDIES[w.study]["cases"]),
     log:
         "logs/{study}/schedule.log",
+    priority: 5  # the design report waits for the schedules, robustness and fastest decay
     resources:
         runtime=20,
     conda:
@@ -98,6 +99,7 @@ rule fastest_decay:
         cases=lambda w: _design_cases(w.study),
     log:
         "logs/{study}/fastest_decay.log",
+    priority: 5
     resources:
         runtime=20,
     conda:
@@ -126,6 +128,7 @@ for _sid in _robust_studies():
                        "tolerance": case_settings(_sid, c)["tolerance"]} for c in _robust_cases(_sid)},
         log:
             f"logs/{_sid}/robustness.log",
+        priority: 5
         resources:
             runtime=20,
         conda:
