@@ -7,6 +7,6 @@
 #   their final names, see flexstudy.io, so nothing half-written is ever kept).
 cores: 2
 rerun-incomplete: true
-# - the greedy scheduler: the DAG is small (~150 jobs), the ILP scheduler's solver call in every
+# - the greedy scheduler: the DAG is small (33 jobs by default), the ILP scheduler's solver call in every
 #   scheduling round costs more than it gains; the rules' `priority` starts the long jobs first.
 scheduler: greedy
