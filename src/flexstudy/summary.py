@@ -28,14 +28,11 @@ import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
 
 from .errors import ConfigError
-
-if TYPE_CHECKING:  # pandas is imported where it is used, not when the workflow is parsed
-    import pandas as pd
 
 __all__ = ["SummaryRow", "ROW_KINDS", "BEGIN", "END", "paper_item", "summary_rows", "to_markdown", "to_rst",
            "to_html", "check_block", "main"]
@@ -192,7 +189,6 @@ def _compare(item: str, keys: Sequence[str], ours, paper, mode: str = "rel", uni
 
 def _col(df: pd.DataFrame, name: str) -> np.ndarray | None:
     """A column as floats, or None if absent or empty."""
-    import pandas as pd
     if name not in df.columns:
         return None
     vals = pd.to_numeric(df[name], errors="coerce").astype(float).to_numpy()
@@ -311,7 +307,6 @@ def _runs(values: Sequence[int]) -> list:
 
 
 def _snr_history_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
-    import pandas as pd
     if "iteration" not in df.columns:
         return []
     names = [c[len("paper_"):] for c in df.columns
@@ -340,7 +335,6 @@ def _snr_history_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
 
 
 def _gains_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
-    import pandas as pd
     if "case" not in df.columns:
         return []
     cases = df["case"].astype(str).tolist()
@@ -401,7 +395,6 @@ def _gains_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
 
 
 def _uncontrolled_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
-    import pandas as pd
     if _col(df, "paper_abs_sorted") is None or "case" not in df.columns:
         return []
     df = df[pd.to_numeric(df["paper_abs_sorted"], errors="coerce").notna()]

@@ -11,14 +11,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from typing import TYPE_CHECKING
-
 import numpy as np
+import pandas as pd
 
 from .errors import ConfigError
-
-if TYPE_CHECKING:  # pandas is imported where a table is built, not at DAG time (flexstudy.config)
-    import pandas as pd
 
 __all__ = ["TableKind", "TABLE_KINDS", "build_table", "fidelity_summary", "stack_rows", "to_markdown", "to_html"]
 
@@ -32,7 +28,6 @@ def _rel(ours, paper):
 
 def modal_constants(modal: pd.DataFrame, ref: dict | None) -> pd.DataFrame:
     """Mode-1 constants, ours vs the paper, with the number of agreeing significant digits."""
-    import pandas as pd
     rows = []
     first = modal.iloc[0]
     for q in ("X_tip", "C", "D", "m", "k_star"):
@@ -80,7 +75,6 @@ def levels_after_first(levels: pd.DataFrame, ref: dict | None) -> pd.DataFrame:
 
 def snr_history(levels: pd.DataFrame, ref: dict | None) -> pd.DataFrame:
     """Best mean SNR per factor for every iteration, their mean and variance (eqs. 51-52 / 26-27)."""
-    import pandas as pd
     best = levels[levels["chosen"]].pivot(index="iteration", columns="factor", values="mean_snr")
     factors = [f for f in dict.fromkeys(levels["factor"])]
     best = best[factors]
@@ -101,7 +95,6 @@ def snr_history(levels: pd.DataFrame, ref: dict | None) -> pd.DataFrame:
 
 def gains(gains_rows: list, floquet_tables: dict, ref: dict | None) -> pd.DataFrame:
     """Designed gains per case (Table VI / Table 7) with the paper's gains and their |rho|max in our engine."""
-    import pandas as pd
     df = pd.concat(gains_rows, ignore_index=True)
     names = [c for c in df.columns if c[:2] in ("kp", "kd") and c[2:].isdigit()]
     pg = (ref or {}).get("gains", {})
@@ -126,7 +119,6 @@ def uncontrolled(floquet_tables: dict, ref: dict | None) -> pd.DataFrame:
     Liouville value :math:`\\exp\\int_0^T\\mathrm{tr}P\\,dt`; ``paper_product_abs`` is the product
     of the printed moduli, which Liouville's formula says must equal :math:`|\\det\\Phi(T)|`.
     """
-    import pandas as pd
     rows = []
     pu = (ref or {}).get("uncontrolled", {})
     for case, ft in floquet_tables.items():
@@ -211,7 +203,6 @@ def build_table(kind: str, inputs: dict, ref: dict | None, spec: dict) -> pd.Dat
 
 def fidelity_summary(cases: list, frames: list, omegas: list, hifi: list | None = None,
                      hifi_meta: list | None = None) -> tuple:
-    import pandas as pd
     r"""The model-fidelity table of every (study, case): each model level against the reference.
 
     Parameters
@@ -278,7 +269,6 @@ def stack_rows(rows: list, named: str | None = "undefined_ratios") -> tuple:
         True exactly where a row lacks the column (absent by design for that row's arm) or names it
         in ``named``; any other null is an error for :func:`flexstudy.io.write_parquet`.
     """
-    import pandas as pd
     table = pd.concat(rows, ignore_index=True)
     ok = pd.DataFrame(False, index=table.index, columns=table.columns)
     for i, row in enumerate(rows):
