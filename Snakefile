@@ -1,11 +1,16 @@
 # flexstudy: dynamic stability and inverse dynamics of flexible-link manipulators.
 # `snakemake -j2` regenerates every study of config/config.yaml under results/;
 # `snakemake -j2 --configfile my_studies.yaml` runs exactly the studies of my_studies.yaml instead.
+import gc
 import os
 
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
+
+# Everything Snakemake allocated at start-up lives for the whole run: freezing it spares the
+# collector from re-scanning it each time parsing the rules triggers a collection.
+gc.freeze()
 
 
 # The default studies are read only when no config file names studies: a `configfile:` directive

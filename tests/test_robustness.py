@@ -202,7 +202,7 @@ def test_case_block_inherits_after_the_workflows_validation():
     from snakemake.utils import validate
 
     cfg = read_yaml(ROOT / "config" / "config.yaml")
-    validate(cfg, str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
+    validate(cfg, str(ROOT / "workflow" / "schemas" / "config.schema.json"))
     for sid, st in cfg["studies"].items():
         for cid in st["cases"]:
             r = resolve_study(st, cid)["robustness"]

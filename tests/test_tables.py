@@ -13,7 +13,7 @@ from conftest import REPO_ROOT
 
 
 def test_table_registry_matches_the_schema_enum():
-    schema = read_yaml(REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml")
+    schema = read_yaml(REPO_ROOT / "workflow" / "schemas" / "config.schema.json")
     assert set(schema["$defs"]["table"]["properties"]["kind"]["enum"]) == set(tables.TABLE_KINDS)
     assert set(schema["$defs"]["figure"]["properties"]["kind"]["enum"]) == set(FIGURE_KINDS)
     assert config.TABLE_KINDS is tables.TABLE_KINDS and config.FIGURE_KINDS is FIGURE_KINDS

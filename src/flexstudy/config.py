@@ -3,7 +3,7 @@
 ``config/config.yaml`` lists studies; each names an arm file, Taguchi defaults,
 cases (Omega, rho_d, optional overrides), and the tables and figures to make.
 The workflow validates it with ``snakemake.utils.validate`` against
-``workflow/schemas/config.schema.yaml``; :func:`check_config` repeats that
+``workflow/schemas/config.schema.json``; :func:`check_config` repeats that
 validation with messages naming the file and key, adds the checks a schema
 cannot express (increasing levels, references between keys, unique output
 names) and loads every arm file, so that bad input fails before any job runs.
@@ -11,10 +11,11 @@ names) and loads every arm file, so that bad input fails before any job runs.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
-from .arms import load_arm, read_yaml
+from .arms import load_arm
 from .errors import ConfigError
 from .plots.registry import FIGURE_KINDS
 from .tables import TABLE_KINDS
@@ -178,7 +179,7 @@ def _check_uncertainty(arm, spec: dict, source: str, key: str) -> None:
 
 
 def _schema_path(root) -> Path:
-    return Path(root) / "workflow" / "schemas" / "config.schema.yaml"
+    return Path(root) / "workflow" / "schemas" / "config.schema.json"
 
 
 def check_sweeps(config: dict, source: str = "config/config.yaml", root=".") -> dict:
@@ -204,7 +205,7 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
     ConfigError
         Naming ``source`` (or the arm file), the key path, the expected and the actual value.
     """
-    schema = read_yaml(_schema_path(root))
+    schema = json.loads(_schema_path(root).read_text(encoding="utf-8"))
     validate(config, schema, source)
     arms = {}
     table_names, figure_names = {}, {}

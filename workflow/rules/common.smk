@@ -41,7 +41,7 @@ except ConfigError as _err:
     sys.stderr.write(f"flexstudy: invalid configuration: {_err}\n")
     sys.exit(1)
 
-validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.yaml"))
+validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.json"))
 STUDIES = config.get("studies", {})
 if SWEEPS:
     import flexstudy.sweeps as fsw
