@@ -15,7 +15,8 @@ import pytest
 from flexstudy import ConfigError
 from flexstudy.arms import arm_from_dict, read_yaml
 from flexstudy.fe_beam import locked_chain_fe, locked_reference, with_modes
-from flexstudy.modes import TipLoad, clamped_free_roots, loaded_frequency_equation, loaded_roots, modal_constants
+from flexstudy.modes import (TipLoad, clamped_free_roots, loaded_frequency_equation, loaded_roots, modal_constants,
+                             mode_shape)
 
 DATA = Path(__file__).parent / "data"
 ARMS = Path(__file__).parents[1] / "config" / "arms"
@@ -126,6 +127,51 @@ def test_loaded_modes_third_frequency_of_two_flexible_links_at_n2(examples):
     data, ref = examples["two_flexible"]
     f = arm_from_dict(with_modes(data, "loaded", 2)).locked_frequencies()[:3]
     np.testing.assert_allclose(f, ref, rtol=5e-3)
+
+
+def _ritz_frequencies(data, shape, n, elements):
+    """The FE model's Rayleigh-Ritz frequencies (rad/s) in the chain's own assumed modes (straight two-link chain).
+
+    Each FE node takes the chain model's linear kinematics: on link 1 the deflection w1(x) = sum X_i(x) a_i and
+    its slope; on link 2 the rigid motion of link 1's tip (w1(l1) + w1'(l1) s, slope w1'(l1)) plus w2(s). The
+    projected (K, M) of the FE model then give the best frequencies those shapes can give, independently of the
+    chain derivation.
+    """
+    from scipy.linalg import eigh
+
+    arm = arm_from_dict(with_modes(data, shape, n))
+    modes = arm.body_modes
+    fe = locked_chain_fe(data["chain"], [0.0, 0.0], elements=elements)
+    l1, l2 = (float(link["body"]["length"]) for link in data["chain"])
+    x = l1 * np.arange(1, elements + 1) / elements          # free nodes of link 1, then of link 2
+    s = l2 * np.arange(1, elements + 1) / elements
+    cols = []
+    for k, (mc, xs) in enumerate(((modes[1], x), (modes[2], s))):
+        for i, b in enumerate(mc.beta_l):
+            sig = None if mc.sigma is None else mc.sigma[i]
+            w, dw = (mode_shape(xs, b, mc.length, d, sig) for d in (0, 1))
+            col = np.zeros((2, elements, 3))
+            if k == 0:
+                w_tip, dw_tip = (float(mode_shape(l1, b, mc.length, d, sig)) for d in (0, 1))
+                col[0, :, 1], col[0, :, 2] = w, dw
+                col[1, :, 1], col[1, :, 2] = w_tip + dw_tip * s, dw_tip
+            else:
+                col[1, :, 1], col[1, :, 2] = w, dw
+            cols.append(col.ravel())
+    phi = np.array(cols).T
+    lam = eigh(phi.T @ fe.K @ phi, phi.T @ fe.M @ phi, eigvals_only=True)
+    return np.sqrt(lam), arm.locked_frequencies()
+
+
+@pytest.mark.parametrize("shape", ["loaded", "clamped_free"])
+def test_two_flexible_links_at_n2_give_the_ritz_values_of_their_shapes(examples, shape):
+    # The gap of omega_3 at N = 2 is the shapes', not the chain derivation's: the FE model projected on the same
+    # four shapes gives the chain's frequencies (to the FE discretisation of the shapes: 2e-8 at 100 elements).
+    data, ref = examples["two_flexible"]
+    ritz, chain = _ritz_frequencies(data, shape, 2, elements=100)
+    np.testing.assert_allclose(chain, ritz, rtol=1e-6)
+    if shape == "loaded":
+        assert ritz[2] / ref[2] - 1 > 0.05  # the +9.5 % of docs/chains.md, an upper bound as every Ritz value
 
 
 @pytest.mark.parametrize("name", ["two_flexible", "flexible_rigid"])
