@@ -9,6 +9,12 @@ Times, alternating and median of ``--runs`` each, in one process tree:
   so every workflow with params and pandas pays that import;
 * ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done).
 
+Then, in one fresh process that has imported Snakemake's CLI and pandas (as every run has), the
+workflow's own start-up steps, each timed once in the order the Snakefile runs them (median of
+``--runs`` processes): Snakemake's loading of ``config/config.yaml``, the imports of
+``workflow/rules/common.smk``, ``flexstudy.config``'s checks, and ``snakemake.utils.validate``.  The
+rest of the difference to the trivial workflow is the parse of the rule files and the DAG.
+
 Usage (from the repository root, after a complete run)::
 
     python benchmarks/noop.py [--runs 7]
@@ -51,6 +57,45 @@ def _trivial(folder: Path, params: bool) -> Path:
     return folder
 
 
+STEPS = r"""
+import json, sys, time
+import snakemake.cli, pandas  # what every run has imported before the Snakefile
+from snakemake.common.configfile import load_configfile
+root = sys.argv[1]
+out = {}
+t = time.perf_counter(); config = load_configfile(root + "/config/config.yaml"); out["config load"] = time.perf_counter() - t
+t = time.perf_counter()
+import flexstudy.config as fcfg
+from flexstudy.papers.reference import PAPERS
+from flexstudy.plots.labels import arm_labels
+from flexstudy.plots.registry import figure_kind
+from flexstudy.tables import TABLE_KINDS
+from flexstudy.validation import parameter_units
+out["imports of common.smk"] = time.perf_counter() - t
+for study in config["studies"].values():
+    study["arm"] = root + "/" + study["arm"]
+t = time.perf_counter()
+fcfg.check_config(config, source="config/config.yaml", root=root); fcfg.check_sweeps(config, root=root)
+out["flexstudy checks"] = time.perf_counter() - t
+from snakemake.utils import validate
+t = time.perf_counter(); validate(config, root + "/workflow/schemas/config.schema.json"); out["schema validation"] = time.perf_counter() - t
+print(json.dumps(out))
+"""
+
+
+def _steps(runs: int) -> dict:
+    """Median seconds of the workflow's own start-up steps, each in a fresh process."""
+    import json
+
+    per = []
+    for _ in range(runs):
+        proc = subprocess.run([sys.executable, "-c", STEPS, str(ROOT)], capture_output=True, text=True, cwd=ROOT)
+        if proc.returncode != 0:
+            raise SystemExit(f"start-up steps failed:\n{proc.stderr[-2000:]}")
+        per.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    return {k: statistics.median(p[k] for p in per) for k in per[0]}
+
+
 def _time(cmd, cwd) -> float:
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
@@ -83,6 +128,11 @@ def main() -> None:
     for k, m in med.items():
         print(f"{k:16s} median {m:6.3f} s  ({m / med['import']:.2f} x import)")
     print(f"flexstudy / trivial+params: {med['flexstudy'] / med['trivial+params']:.2f}")
+    steps = _steps(args.runs)
+    print(f"flexstudy - trivial+params: {med['flexstudy'] - med['trivial+params']:.3f} s, of which:")
+    for k, v in steps.items():
+        print(f"  {k:22s} {v:6.3f} s")
+    print(f"  {'rule files and DAG':22s} {med['flexstudy'] - med['trivial+params'] - sum(steps.values()):6.3f} s (the rest)")
 
 
 if __name__ == "__main__":
