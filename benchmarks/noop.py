@@ -64,14 +64,11 @@ from snakemake.common.configfile import load_configfile
 root = sys.argv[1]
 out = {}
 t = time.perf_counter(); config = load_configfile(root + "/config/config.yaml"); out["config load"] = time.perf_counter() - t
+imports = [ln for ln in open(root + "/workflow/rules/common.smk") if ln.startswith(("import flexstudy", "from flexstudy"))]
 t = time.perf_counter()
-import flexstudy.config as fcfg
-from flexstudy.papers.reference import PAPERS
-from flexstudy.plots.labels import arm_labels
-from flexstudy.plots.registry import figure_kind
-from flexstudy.tables import TABLE_KINDS
-from flexstudy.validation import parameter_units
+exec("".join(imports))  # the module-level flexstudy imports of common.smk, as written there
 out["imports of common.smk"] = time.perf_counter() - t
+import flexstudy.config as fcfg
 for study in config["studies"].values():
     study["arm"] = root + "/" + study["arm"]
 t = time.perf_counter()
