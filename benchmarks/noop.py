@@ -7,20 +7,25 @@ Times, alternating and median of ``--runs`` each, in one process tree:
 * ``trivial+params``: the same with a ``params:`` entry per job.  With pandas installed, Snakemake's
   params rerun trigger imports pandas to serialise the params (``persistence._serialize_param_pandas``),
   so every workflow with params and pandas pays that import;
+* ``trivial+params+freeze``: the same with ``gc.freeze()`` at the top of its Snakefile, as this
+  workflow's Snakefile has.  The freeze spares the collector the objects of Snakemake's start-up,
+  during the parse and in the collection at interpreter exit, so this is the baseline a workflow
+  with the same choice is to be compared with;
 * ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done).
 
 Then, in one fresh process that has imported Snakemake's CLI and pandas (as every run has), the
 workflow's own start-up steps, each timed once in the order the Snakefile runs them (median of
 ``--runs`` processes): Snakemake's loading of ``config/config.yaml``, the imports of
 ``workflow/rules/common.smk``, ``flexstudy.config``'s checks, and ``snakemake.utils.validate``.  The
-rest of the difference to the trivial workflow is the parse of the rule files and the DAG.
+rest of the difference to the frozen trivial workflow is the parse of the rule files, the rules'
+definitions and the DAG.
 
 Usage (from the repository root, after a complete run)::
 
     python benchmarks/noop.py [--runs 7]
 
-Prints the medians, each ratio to ``import`` and ``flexstudy`` over ``trivial+params``, and the
-reference workload (``reference_workload.py``) before and after.
+Prints the medians, each ratio to ``import`` and ``flexstudy`` over ``trivial+params+freeze``, and
+the reference workload (``reference_workload.py``) before and after.
 """
 
 from __future__ import annotations
@@ -48,10 +53,11 @@ rule one:
 """
 
 
-def _trivial(folder: Path, params: bool) -> Path:
+def _trivial(folder: Path, params: bool, freeze: bool = False) -> Path:
     folder.mkdir(parents=True)
     extra = '    params: case=lambda w: {"case": w.i, "omega": 2.0}\n' if params else ""
-    (folder / "Snakefile").write_text(RULES.format(params=extra))
+    head = "import gc\ngc.freeze()\n" if freeze else ""
+    (folder / "Snakefile").write_text(head + RULES.format(params=extra))
     (folder / "s.py").write_text('open(snakemake.output[0], "w").write("x")\n')
     subprocess.run([SNAKEMAKE, "-j1", "-q"], cwd=folder, check=True, capture_output=True)
     return folder
@@ -112,6 +118,7 @@ def main() -> None:
             "import": ([sys.executable, "-c", "import snakemake.cli"], ROOT),
             "trivial": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "plain", False)),
             "trivial+params": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "params", True)),
+            "trivial+params+freeze": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "frozen", True, True)),
             "flexstudy": ([SNAKEMAKE, "-j2", "-q"], ROOT),
         }
         out = _time(*cases["flexstudy"])  # warm-up, and the check that nothing is to be done
@@ -123,13 +130,14 @@ def main() -> None:
     med = {k: statistics.median(v) for k, v in times.items()}
     print(f"reference workload: {ref0:.3f} s before, {ref1:.3f} s after (warm-up no-op {out:.2f} s)")
     for k, m in med.items():
-        print(f"{k:16s} median {m:6.3f} s  ({m / med['import']:.2f} x import)")
-    print(f"flexstudy / trivial+params: {med['flexstudy'] / med['trivial+params']:.2f}")
+        print(f"{k:22s} median {m:6.3f} s  ({m / med['import']:.2f} x import)")
+    base = med["trivial+params+freeze"]
+    print(f"flexstudy / trivial+params+freeze: {med['flexstudy'] / base:.2f}")
     steps = _steps(args.runs)
-    print(f"flexstudy - trivial+params: {med['flexstudy'] - med['trivial+params']:.3f} s, of which:")
+    print(f"flexstudy - trivial+params+freeze: {med['flexstudy'] - base:.3f} s, of which:")
     for k, v in steps.items():
-        print(f"  {k:22s} {v:6.3f} s")
-    print(f"  {'rule files and DAG':22s} {med['flexstudy'] - med['trivial+params'] - sum(steps.values()):6.3f} s (the rest)")
+        print(f"  {k:30s} {v:6.3f} s")
+    print(f"  {'rule files, rules and DAG':30s} {med['flexstudy'] - base - sum(steps.values()):6.3f} s (the rest)")
 
 
 if __name__ == "__main__":
