@@ -185,3 +185,35 @@ def test_workflow_rejects_before_any_job(tmp_path, case):
     for needle in needles:
         assert needle in out
     assert not (work / "results").exists()
+
+
+def test_arm_file_in_the_working_directory_is_found_first(tmp_path):
+    # docs/configuration.md: with `-d my_folder`, arm files are looked up in my_folder first, then in the
+    # repository.  An arm that exists only in the working directory, under a relative path, is the one used.
+    work = tmp_path / "work"
+    work.mkdir()
+    arm = read_yaml(ROOT / "config" / "arms" / "single_link.yaml")
+    arm["name"] = "my_single_link"
+    arm["parameters"]["payload_mass"] = 0.2
+    (work / "my_arm.yaml").write_text(yaml.safe_dump(arm))
+    cfg = {"studies": {"mine": {"arm": "my_arm.yaml", "cases": {"2pi": {"omega_over_pi": 2, "rho_d": 0.3}},
+                                "taguchi": {"iterations": 2, "levels": {"kp1": [1.0, 5.0, 25.0],
+                                                                        "kd1": [0.5, 7.0, 26.0]}}}}}
+    cfgfile = work / "my_studies.yaml"
+    cfgfile.write_text(yaml.safe_dump(cfg))
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    proc = subprocess.run(
+        [_snakemake(), "-s", str(ROOT / "Snakefile"), "-d", str(work), "--configfile", str(cfgfile), "-n", "-j1"],
+        capture_output=True, text=True, timeout=120, env=env,
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-2000:]
+    assert "input: my_arm.yaml" in out  # the working directory's file, as a relative path
+    # and the Python API finds it relative to the working directory, whatever `root` is
+    cwd = os.getcwd()
+    try:
+        os.chdir(work)
+        arms = check_config(read_yaml(cfgfile), source=str(cfgfile), root=ROOT)
+    finally:
+        os.chdir(cwd)
+    assert arms["mine"].params["payload_mass"] == 0.2

@@ -211,7 +211,9 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
     table_names, figure_names = {}, {}
     for sid, study in config.get("studies", {}).items():
         where = f"studies.{sid}"
-        arm_path = Path(root) / study["arm"]
+        arm_path = Path(study["arm"])  # as given (relative: to the working directory), else in `root`
+        if not arm_path.is_file() and not arm_path.is_absolute():
+            arm_path = Path(root) / study["arm"]
         if not arm_path.is_file():
             raise ConfigError(f"{source}: {where}.arm: expected an existing arm file; got {study['arm']!r}")
         arm = load_arm(arm_path)
