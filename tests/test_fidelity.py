@@ -395,3 +395,25 @@ def test_hifi_ancf_model_agrees_with_the_best_level(data):
     # (observed: paper 0.52 vs 0.63, gs 0.030 vs 0.078, best 0.035 vs 0.079 N m)
     assert np.all(tab["max_abs_diff_tau1_law"] < tab["max_abs_diff_tau1"])
     assert np.all(tab.loc[["gs", "best"], "max_abs_diff_tau1_law"] < 0.6 * tab.loc[["gs", "best"], "max_abs_diff_tau1"])
+
+
+def test_hifi_target_without_exudyn_stops_before_any_job(tmp_path):
+    # `snakemake hifi` where Exudyn is not installed: one clear line naming the package and its pin, from
+    # the DAG, before any job runs (instead of a ModuleNotFoundError inside the first hifi job)
+    import importlib.util
+    import os
+    import subprocess
+    import sys
+
+    if importlib.util.find_spec("exudyn") is not None:
+        pytest.skip("Exudyn is installed: the target runs")
+    root = Path(__file__).parents[1]
+    exe = Path(sys.executable).with_name("snakemake")
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    proc = subprocess.run([str(exe), "-s", str(root / "Snakefile"), "-d", str(tmp_path), "--configfile",
+                           str(root / "tests" / "data" / "smoke_single.yaml"), "-j1", "hifi"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "the target `hifi` needs Exudyn" in out and "pip install exudyn==1.13.6" in out
+    assert not (tmp_path / "results").exists()  # nothing ran
