@@ -133,23 +133,6 @@ rule fidelity_hifi_table:
         "../scripts/fidelity_table.py"
 
 
-def hifi_arm(wildcards):
-    """The arm file of a `hifi` case, once Exudyn is known to be there: without it (and without
-    `--sdm conda`, whose environment envs/hifi.yaml brings it) the DAG stops before any job."""
-    import importlib.util
-
-    from snakemake.exceptions import WorkflowError
-    from snakemake_interface_executor_plugins.settings import DeploymentMethod
-
-    with_conda = DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method
-    if not with_conda and importlib.util.find_spec("exudyn") is None:
-        raise WorkflowError(
-            "flexstudy: the target `hifi` needs Exudyn, which is not installed: "
-            "`pip install exudyn==1.13.6` (or run with `--sdm conda`, environment workflow/envs/hifi.yaml)"
-        )
-    return arm_file(wildcards.study)
-
-
 rule hifi_case:
     input:
         arm=hifi_arm,
