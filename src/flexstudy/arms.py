@@ -119,6 +119,13 @@ def arm_from_dict(data: dict, source: str = "<dict>"):
                options=options)
 
 
+def arm_file_path(path, root=".") -> Path:
+    """Where an arm file named in a config is: as given (a relative path: to the working directory),
+    else under ``root`` (the repository).  The caller checks that the result exists."""
+    p = Path(path)
+    return p if p.is_file() or p.is_absolute() else Path(root) / p
+
+
 def load_arm(path):
     """Read and validate an arm file and return its model.
 

@@ -15,7 +15,7 @@ import json
 import math
 from pathlib import Path
 
-from .arms import load_arm
+from .arms import arm_file_path, load_arm
 from .errors import ConfigError
 from .plots.registry import FIGURE_KINDS
 from .tables import TABLE_KINDS
@@ -211,9 +211,7 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
     table_names, figure_names = {}, {}
     for sid, study in config.get("studies", {}).items():
         where = f"studies.{sid}"
-        arm_path = Path(study["arm"])  # as given (relative: to the working directory), else in `root`
-        if not arm_path.is_file() and not arm_path.is_absolute():
-            arm_path = Path(root) / study["arm"]
+        arm_path = arm_file_path(study["arm"], root)
         if not arm_path.is_file():
             raise ConfigError(f"{source}: {where}.arm: expected an existing arm file; got {study['arm']!r}")
         arm = load_arm(arm_path)

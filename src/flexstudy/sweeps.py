@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .arms import read_yaml
+from .arms import arm_file_path, read_yaml
 from .errors import ConfigError
 from .targets import resolve_target
 
@@ -260,9 +260,7 @@ def resolve_sweep(name: str, spec: dict, source: str = "<config>", root=".", che
         arm schema); a job re-resolving a checked sweep skips it.
     """
     where = f"sweeps.{name}"
-    arm_path = Path(spec["arm"])
-    if not arm_path.is_file() and not arm_path.is_absolute():
-        arm_path = Path(root) / spec["arm"]
+    arm_path = arm_file_path(spec["arm"], root)
     if not arm_path.is_file():
         raise ConfigError(f"{source}: {where}.arm: expected an existing arm file; got {spec['arm']!r}")
     data = read_yaml(arm_path)
