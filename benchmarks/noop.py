@@ -11,6 +11,10 @@ Times, alternating and median of ``--runs`` each, in one process tree:
   workflow's Snakefile has.  The freeze spares the collector the objects of Snakemake's start-up,
   during the parse and in the collection at interpreter exit, so this is the baseline a workflow
   with the same choice is to be compared with;
+* ``same shape``: the no-op of a workflow with this workflow's DAG and nothing else, built from the
+  dry run of the default config: the same jobs, each a rule with the job's input and output files
+  written out and ``touch`` for a command, ``rule all`` with the same inputs, ``gc.freeze()`` at the
+  top; no config, no params, no Python.  What Snakemake costs for a DAG of this size;
 * ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done).
 
 Then, in one fresh process that has imported Snakemake's CLI and pandas (as every run has), the
@@ -24,13 +28,15 @@ Usage (from the repository root, after a complete run)::
 
     python benchmarks/noop.py [--runs 7]
 
-Prints the medians, each ratio to ``import`` and ``flexstudy`` over ``trivial+params+freeze``, and
-the reference workload (``reference_workload.py``) before and after.
+Prints the medians and the minima, each ratio to ``import`` (the minimum is the run least disturbed
+by other work on the machine, which makes it the steadier estimate on a shared machine), and the
+reference workload (``reference_workload.py``) before and after.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import statistics
 import subprocess
 import sys
@@ -60,6 +66,34 @@ def _trivial(folder: Path, params: bool, freeze: bool = False) -> Path:
     (folder / "Snakefile").write_text(head + RULES.format(params=extra))
     (folder / "s.py").write_text('open(snakemake.output[0], "w").write("x")\n')
     subprocess.run([SNAKEMAKE, "-j1", "-q"], cwd=folder, check=True, capture_output=True)
+    return folder
+
+
+def _same_shape(folder: Path) -> Path:
+    """A workflow with the default config's DAG (jobs, their input and output files) and nothing else."""
+    dry = subprocess.run([SNAKEMAKE, "-n", "-F", "-j2"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    jobs = []
+    for block in re.split(r"\n(?=(?:local)?rule \w+:)", dry):
+        head = re.match(r"(?:local)?rule (\w+):", block)
+        if not head:
+            continue
+        files = {k: (m.group(1).split(", ") if (m := re.search(rf"\n\s*{k}: (.*)", block)) else []) for k in ("input", "output")}
+        jobs.append((head.group(1), files["input"], files["output"]))
+    produced = {f for _, _, out in jobs for f in out}
+    lines = ["import gc", "gc.freeze()", ""]
+    for i, (name, inp, out) in enumerate(sorted(jobs, key=lambda j: j[0] != "all")):
+        lines += [f"rule {name}_{i}:" if name != "all" else "rule all:", "    input:"] + [f"        {f!r}," for f in inp]
+        if name != "all":
+            lines += ["    output:"] + [f"        {f!r}," for f in out] + ["    shell: 'touch {output}'"]
+        lines.append("")
+        for f in inp:  # source files (arm files): present, never produced
+            if f not in produced and not Path(f).is_absolute():
+                (folder / f).parent.mkdir(parents=True, exist_ok=True)
+                (folder / f).touch()
+    if len(jobs) < 2:
+        raise SystemExit(f"could not read the jobs of the dry run:\n{dry[-2000:]}")
+    (folder / "Snakefile").write_text("\n".join(lines))
+    subprocess.run([SNAKEMAKE, "-j2", "-q"], cwd=folder, check=True, capture_output=True)
     return folder
 
 
@@ -119,6 +153,7 @@ def main() -> None:
             "trivial": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "plain", False)),
             "trivial+params": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "params", True)),
             "trivial+params+freeze": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "frozen", True, True)),
+            "same shape": ([SNAKEMAKE, "-j2", "-q"], _same_shape(Path(tmp) / "shape")),
             "flexstudy": ([SNAKEMAKE, "-j2", "-q"], ROOT),
         }
         out = _time(*cases["flexstudy"])  # warm-up, and the check that nothing is to be done
@@ -128,9 +163,11 @@ def main() -> None:
                 times[k].append(_time(cmd, cwd))
     ref1 = reference_seconds()
     med = {k: statistics.median(v) for k, v in times.items()}
+    low = {k: min(v) for k, v in times.items()}
     print(f"reference workload: {ref0:.3f} s before, {ref1:.3f} s after (warm-up no-op {out:.2f} s)")
     for k, m in med.items():
-        print(f"{k:22s} median {m:6.3f} s  ({m / med['import']:.2f} x import)")
+        print(f"{k:22s} median {m:6.3f} s  ({m / med['import']:.2f} x import)"
+              f"   minimum {low[k]:6.3f} s  ({low[k] / low['import']:.2f} x import)")
     base = med["trivial+params+freeze"]
     print(f"flexstudy / trivial+params+freeze: {med['flexstudy'] / base:.2f}")
     steps = _steps(args.runs)
