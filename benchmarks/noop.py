@@ -1,6 +1,6 @@
 """What a no-op run costs, next to what Snakemake itself costs for a workflow that does nothing.
 
-Times, alternating and median of ``--runs`` each, in one process tree:
+Times, alternating, ``--runs`` each (median and minimum), in one process tree:
 
 * ``import``: ``python -c "import snakemake.cli"`` (Snakemake's own import);
 * ``trivial``: a no-op of a 30-job workflow with one rule, a script, no config;
@@ -79,6 +79,8 @@ def _same_shape(folder: Path) -> Path:
             continue
         files = {k: (m.group(1).split(", ") if (m := re.search(rf"\n\s*{k}: (.*)", block)) else []) for k in ("input", "output")}
         jobs.append((head.group(1), files["input"], files["output"]))
+    if len(jobs) < 2:
+        raise SystemExit(f"could not read the jobs of the dry run:\n{dry[-2000:]}")
     produced = {f for _, _, out in jobs for f in out}
     lines = ["import gc", "gc.freeze()", ""]
     for i, (name, inp, out) in enumerate(sorted(jobs, key=lambda j: j[0] != "all")):
@@ -90,8 +92,6 @@ def _same_shape(folder: Path) -> Path:
             if f not in produced and not Path(f).is_absolute():
                 (folder / f).parent.mkdir(parents=True, exist_ok=True)
                 (folder / f).touch()
-    if len(jobs) < 2:
-        raise SystemExit(f"could not read the jobs of the dry run:\n{dry[-2000:]}")
     (folder / "Snakefile").write_text("\n".join(lines))
     subprocess.run([SNAKEMAKE, "-j2", "-q"], cwd=folder, check=True, capture_output=True)
     return folder
