@@ -6,6 +6,7 @@ e.g. ``config/arms/steel.yaml: parameters.length: expected a number > 0; got -0.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -18,8 +19,9 @@ from .errors import ConfigError
 __all__ = ["load_schema", "validate", "check_finite", "key_path", "parameter_units"]
 
 
+@functools.cache
 def load_schema(name: str) -> dict:
-    """Load a schema shipped with the package (``arm``)."""
+    """Load a schema shipped with the package (``arm``); read once per process and shared (read only)."""
     text = resources.files("flexstudy").joinpath("schemas", f"{name}.schema.json").read_text()
     return json.loads(text)
 
@@ -27,17 +29,22 @@ def load_schema(name: str) -> dict:
 _UNIT_RE = re.compile(r",\s*([^,()]+?)\s*(?:\([^()]*\))?\.?\s*$")
 
 
+@functools.cache
+def _parameter_units(kind: str) -> tuple:
+    props = load_schema("arm").get("$defs", {}).get(kind, {}).get("properties", {})
+    out = []
+    for name, spec in props.items():
+        m = _UNIT_RE.search(str(spec.get("description", "")))
+        if m:
+            out.append((name, m.group(1)))
+    return tuple(out)
+
+
 def parameter_units(kind: str) -> dict:
     """``{parameter: unit}`` of an arm kind's ``parameters``, read from the arm schema's descriptions
     (they end in ``", <unit>."``, e.g. ``"m_E, kg."``); parameters whose description names no unit
     are left out."""
-    props = load_schema("arm").get("$defs", {}).get(kind, {}).get("properties", {})
-    out = {}
-    for name, spec in props.items():
-        m = _UNIT_RE.search(str(spec.get("description", "")))
-        if m:
-            out[name] = m.group(1)
-    return out
+    return dict(_parameter_units(kind))
 
 
 def key_path(path) -> str:

@@ -6,9 +6,8 @@ from pathlib import Path
 
 import flexstudy.config as fcfg
 from flexstudy.errors import ConfigError
-from flexstudy.papers.reference import PAPERS
 from flexstudy.plots.labels import arm_labels
-from flexstudy.plots.registry import figure_kind
+from flexstudy.plan import Plan
 from flexstudy.tables import TABLE_KINDS
 from flexstudy.validation import parameter_units
 
@@ -64,27 +63,36 @@ wildcard_constraints:
     case="[a-z0-9_]+",
 
 
-# -- lookups ---------------------------------------------------------------------------------------
+# -- lookups, targets, inputs and params: flexstudy.plan.Plan (the files the configuration produces and
+# reads, from the configuration only); the names below are what the rule files use
 
-
-def arm_file(study):
-    return STUDIES[study]["arm"]
-
-
-def case_settings(study, case):
-    return fcfg.resolve_study(STUDIES[study], case)
-
-
-def paper_gains(study, case):
-    ref = PAPERS.get(STUDIES[study].get("reference"), {})
-    return ref.get("gains", {}).get(case)
-
-
-def study_of(kind, name):
-    for sid, st in STUDIES.items():
-        if name in st.get(kind, {}):
-            return sid, st[kind][name]
-    raise ValueError(f"no study defines {kind} {name!r}")
+PLAN = Plan(STUDIES, ARMS)
+arm_file = PLAN.arm_file
+case_settings = PLAN.case_settings
+paper_gains = PLAN.paper_gains
+study_of = PLAN.study_of
+has_transient = PLAN.has_transient
+cases_of = PLAN.cases_of
+case_files = PLAN.case_files
+all_targets = PLAN.all_targets
+hifi_targets = PLAN.hifi_targets
+table_inputs = PLAN.table_inputs
+table_params = PLAN.table_params
+figure_files = PLAN.figure_files
+figure_inputs = PLAN.figure_inputs
+map_figure_outputs = PLAN.map_figure_outputs
+map_figure_inputs = PLAN.map_figure_inputs
+map_figure_params = PLAN.map_figure_params
+design_targets = PLAN.design_targets
+MAP_STUDIES = PLAN.map_studies
+SWEEP_STUDIES = PLAN.sweep_studies
+VERIFICATION_STUDIES = PLAN.verification_studies
+VERIFICATION_CASES = PLAN.verification_cases
+FIDELITY_STUDIES = PLAN.fidelity_studies
+FIDELITY_CASES = PLAN.fidelity_cases
+HIFI_FILES = PLAN.hifi_files
+TABLE_STUDIES = PLAN.table_studies
+FIGURE_STUDIES = PLAN.figure_studies
 
 
 def hifi_arm(wildcards):
@@ -103,186 +111,3 @@ def hifi_arm(wildcards):
             "`pip install exudyn==1.13.6` (or run with `--sdm conda`, environment workflow/envs/hifi.yaml)"
         )
     return arm_file(wildcards.study)
-
-
-def has_transient(study, case):
-    return case_settings(study, case)["transient"] is not None
-
-
-def cases_of(sids):
-    """(study, case) pairs of the given studies, in configuration order."""
-    return [(sid, cid) for sid in sids for cid in STUDIES[sid]["cases"]]
-
-
-def case_files(stage, pairs):
-    return [f"results/{sid}/{stage}/{cid}.parquet" for sid, cid in pairs]
-
-
-# studies taking part in the optional analyses
-MAP_STUDIES = [sid for sid, st in STUDIES.items() if "stability_map" in st]
-SWEEP_STUDIES = [sid for sid, st in STUDIES.items() if "omega_sweep" in st]
-# the nonlinear check: a study's `nonlinear: {enabled, max_periods, rtol, atol}` is optional; absent means
-# enabled (the schema's default) with the settings of flexstudy.nonlinear.nonlinear_settings, which the
-# job applies (importing flexstudy.nonlinear here would cost scipy.integrate on every DAG build)
-VERIFICATION_STUDIES = [sid for sid, st in STUDIES.items() if (st.get("nonlinear") or {}).get("enabled", True)]
-VERIFICATION_CASES = cases_of(VERIFICATION_STUDIES)
-# model fidelity: every study whose arm is a single_link model, unless `fidelity: {enabled: false}`
-FIDELITY_STUDIES = [
-    sid
-    for sid, st in STUDIES.items()
-    if ARMS[sid].kind == "single_link" and (st.get("fidelity") or {}).get("enabled", True)
-]
-FIDELITY_CASES = cases_of(FIDELITY_STUDIES)
-HIFI_FILES = case_files("hifi", FIDELITY_CASES)
-
-
-# -- targets ---------------------------------------------------------------------------------------
-
-
-def study_targets():
-    """The compute stages of every case, and the configured tables and figures."""
-    out = []
-    for sid, st in STUDIES.items():
-        out.append(f"results/{sid}/modal_constants.parquet")
-        for cid in st["cases"]:
-            for stage in ("gains", "floquet", "periodic", "inverse"):
-                out.append(f"results/{sid}/{stage}/{cid}.parquet")
-            if has_transient(sid, cid):
-                out.append(f"results/{sid}/transient/{cid}.parquet")
-        for name in st.get("tables", {}):
-            out += [f"results/tables/{name}.{ext}" for ext in ("parquet", "md", "html")]
-        for name in st.get("figures", {}):
-            out.append(f"results/figures/{name}.png")
-    return out
-
-
-def maps_targets():
-    """Stability maps per case and Omega sweeps per study, with their figures."""
-    out = []
-    for sid in MAP_STUDIES:
-        out += case_files("stability", cases_of([sid]))
-    out += [f"results/{sid}/omega_sweep.parquet" for sid in SWEEP_STUDIES]
-    for sid in STUDIES:
-        out += map_figure_outputs(sid)
-    return out
-
-
-def verification_targets():
-    if not VERIFICATION_CASES:
-        return []
-    return ["results/tables/verification.parquet", "results/tables/verification.md"]
-
-
-def fidelity_targets():
-    if not FIDELITY_CASES:
-        return []
-    return case_files("fidelity", FIDELITY_CASES) + [
-        "results/tables/fidelity.parquet",
-        "results/tables/fidelity.md",
-        "results/tables/mode_convergence.parquet",
-        "results/tables/mode_convergence.md",
-        "results/figures/mode_convergence.png",
-    ]
-
-
-def hifi_targets():
-    """The optional high-fidelity reference (target `hifi`, needs Exudyn)."""
-    if not FIDELITY_CASES:
-        return []
-    return HIFI_FILES + ["results/tables/fidelity_hifi.parquet", "results/tables/fidelity_hifi.md"]
-
-
-def all_targets():
-    return study_targets() + maps_targets() + verification_targets() + fidelity_targets()
-
-
-# -- inputs and params of the table and figure rules -------------------------
-
-
-TABLE_STUDIES = [sid for sid, st in STUDIES.items() if st.get("tables")]
-
-
-def table_files(sid):
-    """``{table: {input key: file or [files]}}`` of the configured tables of a study (their kinds' inputs)."""
-    out = {}
-    for name, spec in STUDIES[sid]["tables"].items():
-        cases = spec.get("cases", list(STUDIES[sid]["cases"]))
-        files = {
-            "modal": lambda: f"results/{sid}/modal_constants.parquet",
-            "trials": lambda: f"results/{sid}/taguchi/{spec['case']}.parquet",
-            "levels": lambda: f"results/{sid}/taguchi_levels/{spec['case']}.parquet",
-            "gains": lambda: [f"results/{sid}/gains/{c}.parquet" for c in cases],
-            "floquet": lambda: [f"results/{sid}/floquet/{c}.parquet" for c in cases],
-        }
-        out[name] = {key: files[key]() for key in TABLE_KINDS[spec["kind"]].inputs}
-    return out
-
-
-def table_inputs(sid):
-    """Every stage file any configured table of the study reads, once."""
-    flat = []
-    for keys in table_files(sid).values():
-        for f in keys.values():
-            flat += f if isinstance(f, list) else [f]
-    return list(dict.fromkeys(flat))
-
-
-def table_params(sid):
-    """``{table: {study, spec, cases, rho_d, reference, files}}`` for the tables job of a study."""
-    st = STUDIES[sid]
-    files = table_files(sid)
-    out = {}
-    for name, spec in st["tables"].items():
-        rho_d = case_settings(sid, spec["case"])["rho_d"] if "case" in spec else None
-        out[name] = {"study": sid, "spec": spec, "cases": spec.get("cases", list(st["cases"])), "rho_d": rho_d,
-                     "reference": st.get("reference"), "files": files[name]}
-    return out
-
-
-FIGURE_STUDIES = [sid for sid, st in STUDIES.items() if st.get("figures")]
-
-
-def figure_files(sid):
-    """``{figure: {stage: [file per case]}}`` of the configured figures of a study (their kinds' stages)."""
-    return {
-        name: {s: [f"results/{sid}/{s}/{c}.parquet" for c in spec["cases"]] for s in figure_kind(spec["kind"]).inputs}
-        for name, spec in STUDIES[sid]["figures"].items()
-    }
-
-
-def figure_inputs(sid):
-    """Every stage file any configured figure of the study reads, once."""
-    return list(dict.fromkeys(f for stages in figure_files(sid).values() for files in stages.values() for f in files))
-
-
-def map_figure_outputs(sid):
-    """The figures of a study's stability maps and Omega sweep, in drawing order."""
-    out = []
-    if sid in MAP_STUDIES:
-        out += [f"results/{sid}/figures/stability_{cid}.png" for cid in STUDIES[sid]["cases"]]
-    if sid in SWEEP_STUDIES:
-        out.append(f"results/{sid}/figures/omega_sweep.png")
-    return out
-
-
-def map_figure_inputs(sid):
-    out = {}
-    if sid in MAP_STUDIES:
-        pairs = cases_of([sid])
-        out.update(map=case_files("stability", pairs), gains=case_files("gains", pairs),
-                   levels=case_files("taguchi_levels", pairs))
-    if sid in SWEEP_STUDIES:
-        out["sweep"] = f"results/{sid}/omega_sweep.parquet"
-    return out
-
-
-def map_figure_params(sid):
-    cases = list(STUDIES[sid]["cases"])
-    return {
-        "study": sid,
-        "labels": arm_labels(ARMS[sid]),
-        "cases": {c: case_settings(sid, c) for c in cases},
-        "paper_gains": {c: paper_gains(sid, c) for c in cases},
-        "stability_map": STUDIES[sid].get("stability_map"),
-        "omega_sweep": "omega_sweep" in STUDIES[sid],
-    }

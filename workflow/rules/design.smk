@@ -1,46 +1,25 @@
 # Designs an engineer can deploy (issue 12): gains scheduled over Omega, robustness to parameter
 # uncertainty, the fastest decay each Omega allows.  Coarse jobs: one per study and analysis, and one
 # job drawing every design figure and writing the three aggregate tables (it reads tables only).
-# Only lambdas here: plain functions beside rules trigger the linter's "Mixed rules and functions".
+# The lists and per-case settings come from PLAN (flexstudy.plan); only lambdas here (plain functions
+# beside rules trigger the linter's "Mixed rules and functions").
 
-_design_cases = lambda sid: {  # noqa: E731  (case -> omega, target, paper gains) of a study
-    c: {"omega": case_settings(sid, c)["omega"], "rho_d": case_settings(sid, c)["rho_d"],
-        "paper": paper_gains(sid, c)}
-    for c in STUDIES[sid]["cases"]
-}
-_robust_cases = lambda sid: [c for c in STUDIES[sid]["cases"] if case_settings(sid, c)["robustness"]]  # noqa: E731
-_schedule_studies = lambda: [s for s in STUDIES if "schedule" in STUDIES[s]]  # noqa: E731
-_robust_studies = lambda: [s for s in STUDIES if _robust_cases(s)]  # noqa: E731
-_fastest_studies = lambda: [s for s in STUDIES if "fastest_decay" in STUDIES[s]]  # noqa: E731
-_design_figures = lambda: [  # noqa: E731
-    *[f"results/{s}/figures/schedule.png" for s in _schedule_studies()],
-    *[f"results/{s}/figures/robustness.png" for s in _robust_studies()],
-    *[f"results/{s}/figures/fastest_decay.png" for s in _fastest_studies()],
-]
-_design_tables = lambda: [  # noqa: E731
-    *[f"results/tables/robustness.{e}" for e in ("parquet", "md", "html") if _robust_studies()],
-    *[f"results/tables/robustness_limits.{e}" for e in ("parquet", "md", "html") if _robust_studies()],
-    *[f"results/tables/fastest_decay.{e}" for e in ("parquet", "md", "html") if _fastest_studies()],
-]
+_design_cases = PLAN.design_cases  # case -> omega, target, paper gains of a study
+_robust_cases = PLAN.robust_cases
+_robust_studies = PLAN.robust_studies
+_design_figures = PLAN.design_figures()
+_design_tables = PLAN.design_tables()
 _study_names = lambda: "(?:" + "|".join(sorted(STUDIES)) + ")"  # noqa: E731  (results/tables/ is not a study)
 _design_caption = lambda f: f"../report/design_{os.path.basename(f)[:-4]}.rst"  # noqa: E731
 _design_analysis = {"schedule": "gain schedule", "robustness": "robustness", "robustness_limits": "robustness limits",
                     "fastest_decay": "fastest decay"}
 _design_labels = lambda f: {  # noqa: E731  (report labels of a design figure or table)
     "analysis": _design_analysis[os.path.basename(f).rsplit(".", 1)[0]],
-    "study": (", ".join(_fastest_studies() if "fastest" in f else _robust_studies())
+    "study": (", ".join(PLAN.fastest_studies if "fastest" in f else _robust_studies)
               if f.startswith("results/tables/") else f.split("/")[1]),
     "output": "table" if f.endswith(".html") else "figure",
     "file": os.path.relpath(f, "results"),
 }
-design_targets = lambda: [  # noqa: E731
-    *[f"results/{s}/schedule.parquet" for s in _schedule_studies()],
-    *[f"results/{s}/rule_designs.parquet" for s in _schedule_studies() if STUDIES[s]["schedule"].get("rule")],
-    *[f"results/{s}/robustness/{c}.parquet" for s in _robust_studies() for c in _robust_cases(s)],
-    *[f"results/{s}/fastest_decay.parquet" for s in _fastest_studies()],
-    *_design_figures(),
-    *_design_tables(),
-]
 
 
 rule schedule:
@@ -52,7 +31,7 @@ rule schedule:
     output:
         "results/{study}/schedule.parquet",
     params:
-        schedule=lambda w: fcfg.resolve_schedule(STUDIES[w.study]),
+        schedule=lambda w: PLAN.schedule(w.study),
         cases=lambda w: list(STUDIES[w.study]["cases"]),
     log:
         "logs/{study}/schedule.log",
@@ -74,7 +53,7 @@ rule rule_designs:
     output:
         "results/{study}/rule_designs.parquet",
     params:
-        schedule=lambda w: fcfg.resolve_schedule(STUDIES[w.study]),
+        schedule=lambda w: PLAN.schedule(w.study),
         cases=lambda w: list(STUDIES[w.study]["cases"]),
         paper=lambda w: {c: paper_gains(w.study, c) for c in STUDIES[w.study]["cases"]},
     log:
@@ -109,7 +88,7 @@ rule fastest_decay:
 
 
 # one robustness job per study (its outputs are the configured cases, so the rule is made per study)
-for _sid in _robust_studies():
+for _sid in _robust_studies:
 
     rule:
         name:
@@ -140,27 +119,27 @@ for _sid in _robust_studies():
 rule design_report:
     input:
         gains=[f"results/{s}/gains/{c}.parquet" for s in STUDIES for c in STUDIES[s]["cases"]],
-        schedule=[f"results/{s}/schedule.parquet" for s in _schedule_studies()],
-        robustness=[f"results/{s}/robustness/{c}.parquet" for s in _robust_studies() for c in _robust_cases(s)],
-        summary=[f"results/{s}/robustness_summary.parquet" for s in _robust_studies()],
-        sweep=[f"results/{s}/robustness_sweep.parquet" for s in _robust_studies()],
-        limits=[f"results/{s}/robustness_limits.parquet" for s in _robust_studies()],
-        fastest=[f"results/{s}/fastest_decay.parquet" for s in _fastest_studies()],
+        schedule=[f"results/{s}/schedule.parquet" for s in PLAN.schedule_studies],
+        robustness=[f"results/{s}/robustness/{c}.parquet" for s in _robust_studies for c in _robust_cases(s)],
+        summary=[f"results/{s}/robustness_summary.parquet" for s in _robust_studies],
+        sweep=[f"results/{s}/robustness_sweep.parquet" for s in _robust_studies],
+        limits=[f"results/{s}/robustness_limits.parquet" for s in _robust_studies],
+        fastest=[f"results/{s}/fastest_decay.parquet" for s in PLAN.fastest_studies],
     output:
         figures=[
             report(f, caption=_design_caption(f), category="Beyond the papers", subcategory="Deployable designs",
                    labels=_design_labels(f))
-            for f in _design_figures()
+            for f in _design_figures
         ],
         tables=[
             report(f, caption="../report/design_table.rst", category="Beyond the papers",
                    subcategory="Deployable designs", labels=_design_labels(f)) if f.endswith(".html") else f
-            for f in _design_tables()
+            for f in _design_tables
         ],
     params:
         studies={s: {"gain_units": arm_labels(ARMS[s])["gain_units"], "gain_names": list(ARMS[s].gain_names),
                      "cases": _design_cases(s),
-                     "schedule": fcfg.resolve_schedule(STUDIES[s]), "reference": STUDIES[s].get("reference"),
+                     "schedule": PLAN.schedule(s), "reference": STUDIES[s].get("reference"),
                      "robust_cases": _robust_cases(s),
                      "parameter_units": parameter_units(ARMS[s].kind)} for s in STUDIES},
     log:
