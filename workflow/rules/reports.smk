@@ -1,9 +1,9 @@
 # Paper tables and figures, built from the stage tables only (no ODE is integrated here), and the
 # reproduction at a glance (results/summary.md) built from the tables.
 # Report entries: one category per study (subcategories Tables and Figures), labelled by the paper item
-# each reproduces (flexstudy.summary.paper_item: "Table VI", "Fig. 3", else the kind), its case(s) and caption.
+# each reproduces (flexstudy.plots.labels.paper_item: "Table VI", "Fig. 3", else the kind), its case(s) and caption.
 # Only lambdas here: plain functions beside rules trigger the linter's "Mixed rules and functions".
-from flexstudy.summary import paper_item
+from flexstudy.plots.labels import paper_item
 
 # the case label of a table: its `case`, else the cases it reads (kinds reading gains or Floquet tables)
 _table_case = lambda sid, spec: (  # noqa: E731

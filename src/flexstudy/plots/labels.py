@@ -1,4 +1,4 @@
-"""Axis labels, units and case titles of the figures, taken from the arm model.
+"""Axis labels, units and case titles of the figures, and the paper item a table or figure reproduces.
 
 Nothing here imports matplotlib or pandas, so the workflow can compute the
 labels of a study's figures when it builds the DAG (they are passed to the
@@ -21,10 +21,12 @@ from fractions import Fraction
 from ..errors import ConfigError
 
 __all__ = ["arm_labels", "mathtext", "unit_text", "factor_label", "format_omega", "case_label",
-           "case_label_from_gains", "case_title", "GAIN_RE"]
+           "case_label_from_gains", "case_title", "paper_item", "GAIN_RE", "ITEM_RE"]
 
 #: a PD gain name: ``kp1``, ``kd2``, ...
 GAIN_RE = re.compile(r"^k([pd])(\d+)$")
+#: the paper item at the start of a caption: ``"Table III: ..."``, ``"T-R Fig. 3: ..."``
+ITEM_RE = re.compile(r"^(?:\S+ )?((?:Table|Fig\.) +[0-9IVXLC]+)\b")
 
 # Greek letters (as the models write them) -> mathtext commands
 _GREEK = {
@@ -219,3 +221,15 @@ def case_title(case_id, gains_tables: Mapping | None = None, multiline: bool = F
         return case_label_from_gains(g, multiline=multiline)
     m = _CASE_ID.match(str(case_id))
     return case_label(int(m.group(1)) * math.pi, rho_d=rho_d) if m else str(case_id)
+
+
+def paper_item(name: str, spec: dict) -> str:
+    """What a configured table or figure reproduces: ``"Table VI"``, ``"Fig. 3"``, else its kind.
+
+    The item is read from the start of the ``caption`` (``"Table III: ..."``, ``"T-R Fig. 3: ..."``);
+    without one it is the ``kind`` in words (``"modal constants"``), or ``name``.
+    """
+    m = ITEM_RE.match(str(spec.get("caption") or ""))
+    if m:
+        return re.sub(" +", " ", m.group(1))
+    return str(spec.get("kind") or name).replace("_", " ")
