@@ -15,7 +15,11 @@ Times, alternating, ``--runs`` each (median and minimum), in one process tree:
   dry run of the default config: the same jobs, each a rule with the job's input and output files
   written out and ``touch`` for a command, ``rule all`` with the same inputs, ``gc.freeze()`` at the
   top; no config, no params, no Python.  What Snakemake costs for a DAG of this size;
-* ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done).
+* ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done);
+* ``flexstudy, no profile``: the same no-op with the workflow profile switched off and its three
+  settings given on the command line instead (``--workflow-profile none --rerun-incomplete
+  --scheduler greedy``): what reading ``profiles/default`` costs (Snakemake parses its command line
+  a second time with the profile's defaults).
 
 Then, in one fresh process that has imported Snakemake's CLI and pandas (as every run has), the
 workflow's own start-up steps, each timed once in the order the Snakefile runs them (median of
@@ -29,7 +33,8 @@ Usage (from the repository root, after a complete run)::
     python benchmarks/noop.py [--runs 7]
 
 Prints the medians and the minima, each ratio to ``import`` (the minimum is the run least disturbed
-by other work on the machine, which makes it the steadier estimate on a shared machine), and the
+by other work on the machine), the median of the paired ratios (each run divided by the ``import``
+run of the same round, which keeps the ratio meaningful while the machine's speed drifts), and the
 reference workload (``reference_workload.py``) before and after.
 """
 
@@ -155,6 +160,8 @@ def main() -> None:
             "trivial+params+freeze": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "frozen", True, True)),
             "same shape": ([SNAKEMAKE, "-j2", "-q"], _same_shape(Path(tmp) / "shape")),
             "flexstudy": ([SNAKEMAKE, "-j2", "-q"], ROOT),
+            "flexstudy, no profile": ([SNAKEMAKE, "-j2", "-q", "--workflow-profile", "none", "--rerun-incomplete",
+                                       "--scheduler", "greedy"], ROOT),
         }
         out = _time(*cases["flexstudy"])  # warm-up, and the check that nothing is to be done
         times = {k: [] for k in cases}
@@ -165,9 +172,11 @@ def main() -> None:
     med = {k: statistics.median(v) for k, v in times.items()}
     low = {k: min(v) for k, v in times.items()}
     print(f"reference workload: {ref0:.3f} s before, {ref1:.3f} s after (warm-up no-op {out:.2f} s)")
+    paired = {k: statistics.median(a / b for a, b in zip(v, times["import"])) for k, v in times.items()}
     for k, m in med.items():
         print(f"{k:22s} median {m:6.3f} s  ({m / med['import']:.2f} x import)"
-              f"   minimum {low[k]:6.3f} s  ({low[k] / low['import']:.2f} x import)")
+              f"   minimum {low[k]:6.3f} s  ({low[k] / low['import']:.2f} x import)"
+              f"   paired {paired[k]:.2f} x import")
     base = med["trivial+params+freeze"]
     print(f"flexstudy / trivial+params+freeze: {med['flexstudy'] / base:.2f}")
     steps = _steps(args.runs)
