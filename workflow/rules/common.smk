@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import flexstudy.config as fcfg
+from flexstudy.arms import arm_file_path
 from flexstudy.errors import ConfigError
 from flexstudy.plots.labels import arm_labels
 from flexstudy.plan import Plan
@@ -19,19 +20,14 @@ _ROOT = Path(workflow.basedir)
 _SOURCES = ", ".join(str(p) for p in (getattr(workflow, "configfiles", None) or ["config/config.yaml"]))
 
 
-def _arm_path(p):
-    """Arm files are looked up relative to the working directory, then to the workflow root."""
-    p = Path(p)
-    return p if p.is_absolute() or p.exists() else _ROOT / p
-
-
+# arm files are looked up relative to the working directory, then to the workflow root
 for _sid, _study in config.get("studies", {}).items() if isinstance(config.get("studies"), dict) else []:
     if isinstance(_study, dict) and isinstance(_study.get("arm"), str):
-        _study["arm"] = str(_arm_path(_study["arm"]))
+        _study["arm"] = str(arm_file_path(_study["arm"], _ROOT))
 
 for _name, _swp in config.get("sweeps", {}).items() if isinstance(config.get("sweeps"), dict) else []:
     if isinstance(_swp, dict) and isinstance(_swp.get("arm"), str):
-        _swp["arm"] = str(_arm_path(_swp["arm"]))
+        _swp["arm"] = str(arm_file_path(_swp["arm"], _ROOT))
 
 try:
     ARMS = fcfg.check_config(config, source=_SOURCES, root=_ROOT)
