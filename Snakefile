@@ -9,8 +9,10 @@ from snakemake.utils import min_version, validate
 min_version("9.0")
 
 # Everything Snakemake allocated at start-up lives for the whole run: freezing it spares the
-# collector from re-scanning it each time parsing the rules triggers a collection.
+# collector from re-scanning it.  The collector is paused while the rule files are read (they
+# allocate much and free little) and resumed at the end of this file, before the DAG is built.
 gc.freeze()
+gc.disable()
 
 
 # The default studies are read only when no config file names studies: a `configfile:` directive
@@ -31,7 +33,13 @@ include: "workflow/rules/maps.smk"
 include: "workflow/rules/verification.smk"
 include: "workflow/rules/fidelity.smk"
 include: "workflow/rules/design.smk"
-include: "workflow/rules/sweeps.smk"
+# the sweep rules are made per configured sweep: read only when the configuration has sweeps
+if SWEEPS:
+
+    include: "workflow/rules/sweeps.smk"
+
+else:
+    sweep_targets = lambda: []  # noqa: E731
 
 
 rule all:
@@ -41,3 +49,6 @@ rule all:
         design_targets(),
         rules.summary.output if STUDIES else [],
         sweep_targets(),
+
+
+gc.enable()
