@@ -9,16 +9,46 @@ rigid and flexible bodies from its arm file (SymPy, :mod:`.symbolic`), so a new 
 no code; the two hand-written kinds stay as independent references.
 """
 
+import importlib
+from collections.abc import Mapping
+
 from .base import ArmModel
-from .chain import ChainArm
-from .single_link import SingleLinkArm
-from .tr_manipulator import TRManipulatorArm
 
 __all__ = ["ArmModel", "ChainArm", "SingleLinkArm", "TRManipulatorArm", "MODEL_KINDS"]
 
-#: model kind (the ``model`` key of an arm file) -> class
-MODEL_KINDS = {
-    "single_link": SingleLinkArm,
-    "tr_manipulator": TRManipulatorArm,
-    "chain": ChainArm,
+#: model kind (the ``model`` key of an arm file) -> (module, class)
+_KINDS = {
+    "single_link": (".single_link", "SingleLinkArm"),
+    "tr_manipulator": (".tr_manipulator", "TRManipulatorArm"),
+    "chain": (".chain", "ChainArm"),
 }
+_CLASSES = {cls: mod for mod, cls in _KINDS.values()}
+
+
+class _ModelKinds(Mapping):
+    """Model kind -> class; a kind's module is imported when it is first looked up, so that checking a
+    configuration imports only the models its arm files name (the chain kind brings its derivation)."""
+
+    def __getitem__(self, kind):
+        mod, cls = _KINDS[kind]
+        return getattr(importlib.import_module(mod, __name__), cls)
+
+    def __iter__(self):
+        return iter(_KINDS)
+
+    def __len__(self):
+        return len(_KINDS)
+
+
+#: model kind (the ``model`` key of an arm file) -> class
+MODEL_KINDS = _ModelKinds()
+
+
+def __getattr__(name):
+    if name in _CLASSES:
+        return getattr(importlib.import_module(_CLASSES[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
