@@ -392,3 +392,25 @@ def test_arm_from_dict_does_not_mutate_input(single_link_data):
     before = copy.deepcopy(single_link_data)
     flexstudy.arm_from_dict(single_link_data, "sl.yaml")
     assert single_link_data == before
+
+
+def test_model_kinds_are_imported_only_when_an_arm_names_them():
+    """Checking a configuration builds only the models its arm files name: a T-R arm in a fresh process
+    leaves the chain model and its derivation unimported; a chain arm imports it."""
+    import subprocess
+    import sys
+
+    code = ("import sys, flexstudy; flexstudy.load_arm({path!r}); "
+            "print(sorted(m for m in sys.modules if m.startswith('flexstudy.models.')))")
+    out = {}
+    for name in ("tr_manipulator.yaml", "rr_two_flexible.yaml"):
+        proc = subprocess.run([sys.executable, "-c", code.format(path=str(ARMS_DIR / name))],
+                              capture_output=True, text=True, check=True)
+        out[name] = proc.stdout.strip()
+    assert "flexstudy.models.tr_manipulator" in out["tr_manipulator.yaml"]
+    assert "flexstudy.models.chain" not in out["tr_manipulator.yaml"]
+    assert "flexstudy.models.symbolic" not in out["tr_manipulator.yaml"]
+    assert "flexstudy.models.chain" in out["rr_two_flexible.yaml"]
+    from flexstudy.models import MODEL_KINDS, ChainArm
+
+    assert MODEL_KINDS["chain"] is ChainArm and sorted(MODEL_KINDS) == ["chain", "single_link", "tr_manipulator"]
