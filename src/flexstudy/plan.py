@@ -237,9 +237,11 @@ class Plan:
 
     def design_cases(self, sid: str) -> dict:
         """``{case: {omega, rho_d, paper}}`` of a study."""
-        return {c: {"omega": self.case_settings(sid, c)["omega"], "rho_d": self.case_settings(sid, c)["rho_d"],
-                    "paper": self.paper_gains(sid, c)}
-                for c in self.studies[sid]["cases"]}
+        out = {}
+        for c in self.studies[sid]["cases"]:
+            settings = self.case_settings(sid, c)
+            out[c] = {"omega": settings["omega"], "rho_d": settings["rho_d"], "paper": self.paper_gains(sid, c)}
+        return out
 
     def robust_cases(self, sid: str) -> list:
         return [c for c in self.studies[sid]["cases"] if self.case_settings(sid, c)["robustness"]]
