@@ -51,4 +51,7 @@ rule all:
         sweep_targets(),
 
 
+# what the rule files allocated lives for the whole run as well: frozen too, so the collections of
+# the DAG build and of the run do not scan it again
+gc.freeze()
 gc.enable()

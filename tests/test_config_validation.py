@@ -15,6 +15,7 @@ import yaml
 from flexstudy.arms import load_arm, read_yaml
 from flexstudy.config import check_config
 from flexstudy.errors import ConfigError
+from flexstudy.validation import memo_get, memo_key, memo_put, remember_validations, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "tests" / "data" / "smoke.yaml"
@@ -66,13 +67,15 @@ CASES = [
 ]
 
 
-def _write_inputs(tmp_path, which, path, value):
-    """Write a config and arm files with one mutation into tmp_path; return the config path."""
+def _write_inputs(tmp_path, which, path, value, mutate=True):
+    """Write a config and arm files with one mutation (none: ``mutate=False``) into tmp_path; return
+    the config path."""
     cfg = read_yaml(SMOKE)
     arms = {"sl_arm": read_yaml(SL_ARM), "tr_arm": read_yaml(TR_ARM)}
     target = cfg if which == "config" else arms[which]
-    _set(target, path, value if value is _DELETE else copy.deepcopy(value))
-    (tmp_path / "arms").mkdir()
+    if mutate:
+        _set(target, path, value if value is _DELETE else copy.deepcopy(value))
+    (tmp_path / "arms").mkdir(exist_ok=True)
     for key, fname in (("sl_arm", "single_link.yaml"), ("tr_arm", "tr_manipulator.yaml")):
         (tmp_path / "arms" / fname).write_text(yaml.safe_dump(arms[key], sort_keys=False))
     for sid, arm in (("single_link", "single_link.yaml"), ("tr_manipulator", "tr_manipulator.yaml")):
@@ -95,6 +98,69 @@ def test_check_config_rejects(tmp_path, case):
     assert expected_file in msg
     for needle in needles:
         assert needle in msg, f"{needle!r} not in {msg!r}"
+
+
+@pytest.fixture
+def remembered(tmp_path, monkeypatch):
+    """Validations remembered in a fresh cache folder (as in the workflow's start-up), for one test."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("FLEXSTUDY_CACHE_DIR", str(cache))
+    remember_validations()
+    yield cache / "validations"
+    remember_validations(False)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_remembered_validations_still_reject_every_bad_input(tmp_path, remembered, case, monkeypatch):
+    """The same files, first valid (their validations remembered), then with one mistake: rejected with
+    the message a first validation gives (test_check_config_rejects)."""
+    import jsonschema
+
+    _, which, path, value, needles = case
+    good = _write_inputs(tmp_path, which, path, value, mutate=False)
+    check_config(read_yaml(good), source=str(good), root=ROOT)
+    assert len(list(remembered.iterdir())) == 3  # the config and its two arm files
+    # a second check of the same content uses the memo: the validator is not called
+    calls = []
+    real = jsonschema.validators.validator_for
+    monkeypatch.setattr(jsonschema.validators, "validator_for", lambda *a, **k: calls.append(1) or real(*a, **k))
+    check_config(read_yaml(good), source=str(good), root=ROOT)
+    assert calls == []
+    bad = _write_inputs(tmp_path, which, path, value)
+    with pytest.raises(ConfigError) as exc:
+        check_config(read_yaml(bad), source=str(bad), root=ROOT)
+    for needle in needles:
+        assert needle in str(exc.value), f"{needle!r} not in {str(exc.value)!r}"
+
+
+def test_memo_entries_are_what_was_validated(tmp_path, remembered, monkeypatch):
+    """Off by default; a damaged entry is not trusted; data JSON does not represent exactly is not
+    remembered; the Snakemake-side entry gives back the validated value."""
+    schema = {"type": "object", "properties": {"a": {"type": "number", "exclusiveMinimum": 0}}}
+    remember_validations(False)
+    validate({"a": 1.0}, schema, "x.yaml")
+    assert not remembered.exists()
+    remember_validations()
+    validate({"a": 1.0}, schema, "x.yaml")
+    (entry,) = remembered.iterdir()
+    assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is True
+    assert memo_key("flexstudy", {"a": 1}, schema) != memo_key("flexstudy", {"a": 1.0}, schema)
+    assert memo_key("flexstudy", {1: "a"}, schema) is None  # JSON would make the key "1"
+    assert memo_key("flexstudy", {"a": (1.0, 2.0)}, schema) is None  # JSON would make the tuple a list
+    entry.write_text('{"value": tru')  # a damaged entry: the validation runs again (and passes)
+    assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is None
+    validate({"a": 1.0}, schema, "x.yaml")
+    assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is True
+    with pytest.raises(ConfigError, match="a: expected a number > 0"):
+        validate({"a": -1.0}, schema, "x.yaml")
+    value = {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}, "taguchi": {"iterations": 60}}}}
+    key = memo_key("snakemake", {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}}}}, "{}")
+    memo_put(key, value)
+    got = memo_get(key)
+    assert got == value and list(got["studies"]["s"]) == ["cases", "taguchi"]  # the order is kept
+    assert not list(remembered.glob("*.tmp")) and not list(remembered.glob(".*"))
+    monkeypatch.setenv("FLEXSTUDY_CACHE_DIR", "off")  # the cache switched off: no memo
+    assert memo_key("flexstudy", {"a": 1.0}, schema) is None
 
 
 def test_valid_smoke_config_passes():

@@ -2,21 +2,36 @@
 
 Messages name the file, the key path, what was expected and what was found,
 e.g. ``config/arms/steel.yaml: parameters.length: expected a number > 0; got -0.5``.
+
+A process that calls :func:`remember_validations` (the workflow does, for the checks it makes before
+any job) remembers successful validations in the on-disk cache (:func:`flexstudy.cache.cache_dir`,
+folder ``validations``), by a digest of what was validated: the data, the schema and the versions
+of the validator.  The same content is then not validated again, and the JSON Schema validator is
+not imported (it takes longer to import than everything else a no-op run of the workflow does with
+the configuration).  Anything that changes the data, the schema or the validator changes the digest,
+so a configuration is never accepted without having been validated in that form; a data structure
+that JSON does not represent exactly (e.g. integer keys) is validated every time.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import math
+import os
 import re
-from importlib import resources
+import tempfile
+from importlib import metadata, resources
+from pathlib import Path
 
-import jsonschema
-
+from .cache import cache_dir
 from .errors import ConfigError
 
-__all__ = ["load_schema", "validate", "check_finite", "key_path", "parameter_units"]
+__all__ = ["load_schema", "validate", "check_finite", "key_path", "parameter_units", "remember_validations",
+           "memo_key", "memo_get", "memo_put"]
+
+_REMEMBER = False
 
 
 @functools.cache
@@ -57,7 +72,7 @@ def key_path(path) -> str:
     return "".join(parts) or "(top level)"
 
 
-def _describe(err: jsonschema.ValidationError) -> str:
+def _describe(err) -> str:
     v = err.validator
     val = err.validator_value
     inst = err.instance
@@ -102,8 +117,16 @@ def check_finite(data, source: str, path=()):
 
 
 def validate(data, schema: dict, source: str) -> None:
-    """Validate ``data`` against ``schema``; raise :class:`ConfigError` on the first (most relevant) error."""
+    """Validate ``data`` against ``schema``; raise :class:`ConfigError` on the first (most relevant) error.
+
+    After :func:`remember_validations`, a validation that passed is remembered (see the module's
+    docstring) and not repeated for the same data and schema."""
     check_finite(data, source)
+    key = memo_key("flexstudy", data, schema) if _REMEMBER else None
+    if key is not None and memo_get(key) is not None:
+        return
+    import jsonschema
+
     cls = jsonschema.validators.validator_for(schema)
     errors = list(cls(schema).iter_errors(data))
     if errors:
@@ -112,3 +135,94 @@ def validate(data, schema: dict, source: str) -> None:
         while err.context:
             err = jsonschema.exceptions.best_match(err.context)
         raise ConfigError(f"{source}: {key_path(err.absolute_path)}: {_describe(err)}")
+    if key is not None:
+        memo_put(key, True)
+
+
+# -- the memo of successful validations
+
+
+def remember_validations(on: bool = True) -> None:
+    """Remember this process's successful validations in the on-disk cache (see the module's
+    docstring), or stop doing so.  Off by default: a job or a library user validates every time,
+    and a study of many variants of an arm leaves no entry per variant."""
+    global _REMEMBER
+    _REMEMBER = bool(on)
+
+
+@functools.cache
+def _versions(packages: tuple) -> str:
+    out = []
+    for name in packages:
+        try:
+            out.append(f"{name}=={metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{name} (not installed)")
+    return ";".join(out)
+
+
+def _canonical(value) -> str | None:
+    """``value`` as JSON, keys in their order (a config's order is part of what Snakemake's validation
+    returns), or None when JSON does not represent it exactly."""
+    try:
+        text = json.dumps(value, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):
+        return None
+    return text if json.loads(text) == value else None
+
+
+def memo_key(kind: str, data, schema, packages: tuple = ("jsonschema", "referencing")) -> str | None:
+    """Digest of one validation: ``kind`` (who validates), ``data``, ``schema`` (a dict, or the
+    schema file's text) and the versions of ``packages``; None when the memo cannot be used (the
+    cache is switched off, or JSON does not represent ``data`` exactly)."""
+    if cache_dir() is None:
+        return None
+    text = _canonical(data)
+    if text is None:
+        return None
+    schema_text = schema if isinstance(schema, str) else _canonical(schema)
+    if schema_text is None:
+        return None
+    h = hashlib.sha256()
+    for part in (kind, _versions(tuple(packages)), schema_text, text):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _memo_path(key: str) -> Path | None:
+    folder = cache_dir()
+    return None if folder is None else folder / "validations" / f"{key}.json"
+
+
+def memo_get(key: str):
+    """What :func:`memo_put` stored under ``key`` (a JSON value), or None."""
+    path = _memo_path(key)
+    if path is None:
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))["value"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def memo_put(key: str, value) -> None:
+    """Remember that the validation ``key`` passed, with its outcome ``value`` (JSON; e.g. the data
+    with the schema's defaults filled in).  Written under a temporary name and renamed, so a
+    half-written entry never exists; a value JSON does not represent exactly, or a cache that
+    cannot be written, is skipped (the validation then runs again next time)."""
+    path = _memo_path(key)
+    text = _canonical(value)
+    if path is None or text is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:16]}.", suffix=".tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write('{"value":' + text + "}")
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
