@@ -24,7 +24,8 @@ Times, alternating, ``--runs`` each (median and minimum), in one process tree:
 Then, in one fresh process that has imported Snakemake's CLI and pandas (as every run has), the
 workflow's own start-up steps, each timed once in the order the Snakefile runs them (median of
 ``--runs`` processes): Snakemake's loading of ``config/config.yaml``, the imports of
-``workflow/rules/common.smk``, ``flexstudy.config``'s checks, and ``snakemake.utils.validate``.  The
+``workflow/rules/common.smk``, ``flexstudy.config``'s checks, and ``snakemake.utils.validate``, both
+with the validations remembered as after a complete run (``flexstudy.validation``).  The
 rest of the difference to the frozen trivial workflow is the parse of the rule files, the rules'
 definitions and the DAG.
 
@@ -114,13 +115,21 @@ t = time.perf_counter()
 exec("".join(imports))  # the module-level flexstudy imports of common.smk, as written there
 out["imports of common.smk"] = time.perf_counter() - t
 import flexstudy.config as fcfg
+from flexstudy.arms import arm_file_path
+from flexstudy.validation import remember_validations, remembered
 for study in config["studies"].values():
-    study["arm"] = root + "/" + study["arm"]
+    study["arm"] = str(arm_file_path(study["arm"], root))  # as common.smk does
+remember_validations()  # as common.smk does: after a complete run, every validation is remembered
 t = time.perf_counter()
 fcfg.check_config(config, source="config/config.yaml", root=root); fcfg.check_sweeps(config, root=root)
 out["flexstudy checks"] = time.perf_counter() - t
 from snakemake.utils import validate
-t = time.perf_counter(); validate(config, root + "/workflow/schemas/config.schema.json"); out["schema validation"] = time.perf_counter() - t
+schema = root + "/workflow/schemas/config.schema.json"
+t = time.perf_counter()
+remembered("snakemake", config, open(schema, encoding="utf-8").read(), lambda c: validate(c, schema),
+           packages=("snakemake", "jsonschema", "referencing"))
+out["Snakemake's validation"] = time.perf_counter() - t
+out["JSON Schema imported"] = float("jsonschema" in sys.modules)
 print(json.dumps(out))
 """
 
@@ -181,9 +190,12 @@ def main() -> None:
     print(f"flexstudy / trivial+params+freeze: {med['flexstudy'] / base:.2f}")
     steps = _steps(args.runs)
     print(f"flexstudy - trivial+params+freeze: {med['flexstudy'] - base:.3f} s, of which:")
+    imported = steps.pop("JSON Schema imported")
     for k, v in steps.items():
         print(f"  {k:30s} {v:6.3f} s")
     print(f"  {'rule files, rules and DAG':30s} {med['flexstudy'] - base - sum(steps.values()):6.3f} s (the rest)")
+    print(f"  (the JSON Schema validator {'was' if imported else 'was not'} imported: "
+          f"{'a validation was not found in the memo' if imported else 'every validation came from the memo'})")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ import yaml
 from flexstudy.arms import load_arm, read_yaml
 from flexstudy.config import check_config
 from flexstudy.errors import ConfigError
-from flexstudy.validation import memo_get, memo_key, memo_put, remember_validations, validate
+from flexstudy.validation import memo_get, memo_key, remember_validations, remembered, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "tests" / "data" / "smoke.yaml"
@@ -101,7 +101,7 @@ def test_check_config_rejects(tmp_path, case):
 
 
 @pytest.fixture
-def remembered(tmp_path, monkeypatch):
+def memo_dir(tmp_path, monkeypatch):
     """Validations remembered in a fresh cache folder (as in the workflow's start-up), for one test."""
     cache = tmp_path / "cache"
     monkeypatch.setenv("FLEXSTUDY_CACHE_DIR", str(cache))
@@ -111,7 +111,7 @@ def remembered(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_remembered_validations_still_reject_every_bad_input(tmp_path, remembered, case, monkeypatch):
+def test_remembered_validations_still_reject_every_bad_input(tmp_path, memo_dir, case, monkeypatch):
     """The same files, first valid (their validations remembered), then with one mistake: rejected with
     the message a first validation gives (test_check_config_rejects)."""
     import jsonschema
@@ -119,7 +119,7 @@ def test_remembered_validations_still_reject_every_bad_input(tmp_path, remembere
     _, which, path, value, needles = case
     good = _write_inputs(tmp_path, which, path, value, mutate=False)
     check_config(read_yaml(good), source=str(good), root=ROOT)
-    assert len(list(remembered.iterdir())) == 3  # the config and its two arm files
+    assert len(list(memo_dir.iterdir())) == 3  # the config and its two arm files
     # a second check of the same content uses the memo: the validator is not called
     calls = []
     real = jsonschema.validators.validator_for
@@ -133,16 +133,16 @@ def test_remembered_validations_still_reject_every_bad_input(tmp_path, remembere
         assert needle in str(exc.value), f"{needle!r} not in {str(exc.value)!r}"
 
 
-def test_memo_entries_are_what_was_validated(tmp_path, remembered, monkeypatch):
+def test_memo_entries_are_what_was_validated(tmp_path, memo_dir, monkeypatch):
     """Off by default; a damaged entry is not trusted; data JSON does not represent exactly is not
     remembered; the Snakemake-side entry gives back the validated value."""
     schema = {"type": "object", "properties": {"a": {"type": "number", "exclusiveMinimum": 0}}}
     remember_validations(False)
     validate({"a": 1.0}, schema, "x.yaml")
-    assert not remembered.exists()
+    assert not memo_dir.exists()
     remember_validations()
     validate({"a": 1.0}, schema, "x.yaml")
-    (entry,) = remembered.iterdir()
+    (entry,) = memo_dir.iterdir()
     assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is True
     assert memo_key("flexstudy", {"a": 1}, schema) != memo_key("flexstudy", {"a": 1.0}, schema)
     assert memo_key("flexstudy", {1: "a"}, schema) is None  # JSON would make the key "1"
@@ -153,12 +153,25 @@ def test_memo_entries_are_what_was_validated(tmp_path, remembered, monkeypatch):
     assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is True
     with pytest.raises(ConfigError, match="a: expected a number > 0"):
         validate({"a": -1.0}, schema, "x.yaml")
-    value = {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}, "taguchi": {"iterations": 60}}}}
-    key = memo_key("snakemake", {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}}}}, "{}")
-    memo_put(key, value)
-    got = memo_get(key)
-    assert got == value and list(got["studies"]["s"]) == ["cases", "taguchi"]  # the order is kept
-    assert not list(remembered.glob("*.tmp")) and not list(remembered.glob(".*"))
+    # a validation that fills in defaults (as Snakemake's does): the second run takes them from the memo
+    def fill(c):
+        c["studies"]["s"].setdefault("taguchi", {"iterations": 60})
+
+    def must_not_run(c):
+        raise AssertionError("validated again")
+
+    first = {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}}}}
+    original, second = copy.deepcopy(first), copy.deepcopy(first)
+    remembered("snakemake", first, "{}", fill)
+    remembered("snakemake", second, "{}", must_not_run)
+    assert second == first == {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}, "taguchi": {"iterations": 60}}}}
+    assert list(second["studies"]["s"]) == ["cases", "taguchi"]  # the order is kept
+    changed = {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.4}}}}}
+    with pytest.raises(AssertionError, match="validated again"):
+        remembered("snakemake", changed, "{}", must_not_run)
+    with pytest.raises(AssertionError, match="validated again"):  # another schema
+        remembered("snakemake", original, '{"type": "object"}', must_not_run)
+    assert not list(memo_dir.glob("*.tmp")) and not list(memo_dir.glob(".*"))
     monkeypatch.setenv("FLEXSTUDY_CACHE_DIR", "off")  # the cache switched off: no memo
     assert memo_key("flexstudy", {"a": 1.0}, schema) is None
 

@@ -29,7 +29,7 @@ from .cache import cache_dir
 from .errors import ConfigError
 
 __all__ = ["load_schema", "validate", "check_finite", "key_path", "parameter_units", "remember_validations",
-           "memo_key", "memo_get", "memo_put"]
+           "remembered", "memo_key", "memo_get", "memo_put"]
 
 _REMEMBER = False
 
@@ -148,6 +148,24 @@ def remember_validations(on: bool = True) -> None:
     and a study of many variants of an arm leaves no entry per variant."""
     global _REMEMBER
     _REMEMBER = bool(on)
+
+
+def remembered(kind: str, data: dict, schema_text: str, run, packages: tuple = ("jsonschema", "referencing")) -> None:
+    """Run the validation ``run(data)``, which may fill in defaults in ``data`` (a dict, in place), or,
+    after :func:`remember_validations`, take its outcome from the memo when the same ``data``,
+    ``schema_text`` and versions of ``packages`` passed it before.  ``kind`` names the validation.
+
+    The workflow validates its config this way with Snakemake's ``snakemake.utils.validate``.
+    """
+    key = memo_key(kind, data, schema_text, packages) if _REMEMBER else None
+    got = memo_get(key) if key is not None else None
+    if isinstance(got, dict):
+        data.clear()
+        data.update(got)
+        return
+    run(data)
+    if key is not None:
+        memo_put(key, data)
 
 
 @functools.cache

@@ -10,7 +10,7 @@ from flexstudy.errors import ConfigError
 from flexstudy.plots.labels import arm_labels
 from flexstudy.plan import Plan
 from flexstudy.tables import TABLE_KINDS
-from flexstudy.validation import memo_get, memo_key, memo_put, parameter_units, remember_validations
+from flexstudy.validation import parameter_units, remember_validations, remembered
 
 # one BLAS / OpenMP thread per job, so `-j2` uses two cores
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
@@ -38,20 +38,11 @@ except ConfigError as _err:
     sys.stderr.write(f"flexstudy: invalid configuration: {_err}\n")
     sys.exit(1)
 
-# Snakemake's validation of the config against its schema, which also fills in the schema's defaults;
-# remembered like flexstudy's own (flexstudy.validation): the same config, schema and versions are
-# validated once, and later runs take the config with its defaults from the memo
+# Snakemake's validation of the config, which also fills in the schema's defaults; remembered like
+# flexstudy's own: a later run of the same config takes the config with its defaults from the memo
 _CONFIG_SCHEMA = _ROOT / "workflow" / "schemas" / "config.schema.json"
-_memo = memo_key("snakemake", config, _CONFIG_SCHEMA.read_text(encoding="utf-8"),
-                 packages=("snakemake", "jsonschema", "referencing"))
-_validated = memo_get(_memo) if _memo is not None else None
-if isinstance(_validated, dict):
-    config.clear()
-    config.update(_validated)
-else:
-    validate(config, str(_CONFIG_SCHEMA))
-    if _memo is not None:
-        memo_put(_memo, config)
+remembered("snakemake", config, _CONFIG_SCHEMA.read_text(encoding="utf-8"),
+           lambda c: validate(c, str(_CONFIG_SCHEMA)), packages=("snakemake", "jsonschema", "referencing"))
 STUDIES = config.get("studies", {})
 if SWEEPS:
     import flexstudy.sweeps as fsw
