@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+from collections import OrderedDict
 from pathlib import Path
 
 import pytest
@@ -147,6 +148,7 @@ def test_memo_entries_are_what_was_validated(tmp_path, memo_dir, monkeypatch):
     assert memo_key("flexstudy", {"a": 1}, schema) != memo_key("flexstudy", {"a": 1.0}, schema)
     assert memo_key("flexstudy", {1: "a"}, schema) is None  # JSON would make the key "1"
     assert memo_key("flexstudy", {"a": (1.0, 2.0)}, schema) is None  # JSON would make the tuple a list
+    assert memo_key("flexstudy", OrderedDict(a=1.0), schema) is None  # ... and the OrderedDict a dict
     entry.write_text('{"value": tru')  # a damaged entry: the validation runs again (and passes)
     assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is None
     validate({"a": 1.0}, schema, "x.yaml")

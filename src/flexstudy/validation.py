@@ -179,14 +179,26 @@ def _versions(packages: tuple) -> str:
     return ";".join(out)
 
 
+def _same(a, b) -> bool:
+    """``a`` and ``b`` equal, with the same types throughout (``1`` is not ``1.0`` nor ``True``, a
+    tuple is not a list, an ``OrderedDict`` is not a dict) and dicts in the same key order."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, dict):
+        return list(a) == list(b) and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    return a == b
+
+
 def _canonical(value) -> str | None:
     """``value`` as JSON, keys in their order (a config's order is part of what Snakemake's validation
-    returns), or None when JSON does not represent it exactly."""
+    returns), or None when JSON does not give back exactly ``value``."""
     try:
         text = json.dumps(value, separators=(",", ":"), allow_nan=False)
     except (TypeError, ValueError):
         return None
-    return text if json.loads(text) == value else None
+    return text if _same(json.loads(text), value) else None
 
 
 def memo_key(kind: str, data, schema, packages: tuple = ("jsonschema", "referencing")) -> str | None:
