@@ -29,7 +29,8 @@ for _name, _swp in config.get("sweeps", {}).items() if isinstance(config.get("sw
     if isinstance(_swp, dict) and isinstance(_swp.get("arm"), str):
         _swp["arm"] = str(arm_file_path(_swp["arm"], _ROOT))
 
-# the checks below are remembered: a config and arm files that passed them are not validated again
+# the JSON Schema validations below are remembered (flexstudy.validation): a config and arm files that
+# passed them are not validated against their schemas again; the other checks run every time
 remember_validations()
 try:
     ARMS = fcfg.check_config(config, source=_SOURCES, root=_ROOT)
