@@ -224,3 +224,20 @@ def test_check_roots_is_off_by_default():
     # [1.875, 4.0] is distinct with a positive definite m_ij: only check_roots rejects it
     mc = modal_constants(0.9, 2, [1.875, 4.0])
     assert mc.n_modes == 2
+
+
+def test_the_tabulated_200_node_rule_is_gauss_legendre():
+    """The 200-node rule the modal integrals use (read from the package's table) against numpy's
+    leggauss(200), and against exact integrals: sum_k w_k P_n(u_k) = 2 for n = 0 and 0 for
+    1 <= n <= 399 (a 200-node Gauss rule is exact to degree 399)."""
+    from flexstudy.modes import _GAUSS_NODES, _gauss_unit
+
+    u, w = _gauss_unit(_GAUSS_NODES)
+    assert u.shape == w.shape == (200,) and np.all(np.diff(u) > 0) and np.all(w > 0)
+    ref_u, ref_w = np.polynomial.legendre.leggauss(200)
+    np.testing.assert_allclose(u, ref_u, rtol=0, atol=4 * np.finfo(float).eps)
+    np.testing.assert_allclose(w, ref_w, rtol=8 * np.finfo(float).eps, atol=0)
+    np.testing.assert_array_equal(u, -u[::-1])  # symmetric, as leggauss makes it
+    moments = np.polynomial.legendre.legvander(u, 399).T @ w
+    assert abs(moments[0] - 2.0) < 1e-14
+    assert np.max(np.abs(moments[1:])) < 1e-13

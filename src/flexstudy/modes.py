@@ -46,8 +46,9 @@ are not roots of :math:`\\cos\\beta\\cosh\\beta=-1`.
 from __future__ import annotations
 
 import functools
-
+import json
 from dataclasses import dataclass
+from importlib import resources
 
 import numpy as np
 
@@ -345,8 +346,21 @@ class ModalConstants:
 
 @functools.lru_cache(maxsize=4)
 def _gauss_unit(nodes: int):
-    """Gauss-Legendre nodes and weights on [-1, 1] (computed once: ``leggauss`` solves an eigenproblem)."""
-    u, w = np.polynomial.legendre.leggauss(nodes)
+    """Gauss-Legendre nodes and weights on [-1, 1], once per process.
+
+    The 200-node rule of the modal integrals is read from ``data/gauss_legendre_200.json``: numpy's
+    ``leggauss(200)`` written out exactly (hex floats), so that no process solves its 200 x 200
+    eigenproblem again (8 ms at every DAG build and in every job) and every machine integrates with
+    the same bits (``tests/test_modes.py`` checks the table against ``leggauss(200)`` and exact
+    integrals).  Other sizes are computed with ``leggauss``.
+    """
+    if nodes == _GAUSS_NODES:
+        text = resources.files("flexstudy").joinpath("data", f"gauss_legendre_{nodes}.json").read_text()
+        table = json.loads(text)
+        u = np.array([float.fromhex(v) for v in table["nodes"]])
+        w = np.array([float.fromhex(v) for v in table["weights"]])
+    else:
+        u, w = np.polynomial.legendre.leggauss(nodes)
     u.flags.writeable = w.flags.writeable = False
     return u, w
 
