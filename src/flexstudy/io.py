@@ -17,6 +17,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .cache import write_atomic
 from .errors import NumericalError
 
 __all__ = ["write_parquet", "read_parquet", "read_metadata", "write_text", "check_finite_table", "setup_logging"]
@@ -106,13 +107,8 @@ def read_metadata(path) -> dict:
 
 
 def write_text(text: str, path) -> None:
-    """Write a text file atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    """Write a text file atomically (:func:`flexstudy.cache.write_atomic`)."""
+    write_atomic(path, text)
 
 
 def setup_logging(path):

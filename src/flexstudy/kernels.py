@@ -66,7 +66,7 @@ except ImportError:  # not POSIX: no lock (concurrent first uses then compile tw
 
 import numpy as np
 
-from .cache import cache_dir
+from .cache import cache_dir, write_atomic
 
 __all__ = ["kernels", "no_values", "NO_COEF"]
 
@@ -240,10 +240,7 @@ def _load(src: str, stem: str, what: str, warm):
         folder = _TMP[-1]
     path = folder / f"{name}.py"
     if not path.exists() or path.read_text() != src:
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(src)
-        os.replace(tmp, path)  # atomic: concurrent jobs see the whole file or none
+        write_atomic(path, src)  # concurrent jobs see the whole file or none
     compiled = folder / f"{name}.compiled"
     with open(folder / f"{name}.lock", "w") as lock:
         if fcntl is not None:

@@ -19,13 +19,11 @@ import functools
 import hashlib
 import json
 import math
-import os
 import re
-import tempfile
 from importlib import metadata, resources
 from pathlib import Path
 
-from .cache import cache_dir
+from .cache import cache_dir, write_atomic
 from .errors import ConfigError
 
 __all__ = ["load_schema", "validate", "check_finite", "key_path", "parameter_units", "remember_validations",
@@ -246,13 +244,6 @@ def memo_put(key: str, value) -> None:
     if path is None or text is None:
         return
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:16]}.", suffix=".tmp")
+        write_atomic(path, '{"value":' + text + "}")
     except OSError:
         return
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write('{"value":' + text + "}")
-        os.replace(tmp, path)
-    except OSError:
-        Path(tmp).unlink(missing_ok=True)

@@ -64,12 +64,10 @@ model is derived once per structure and machine.
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..cache import CACHE_ENV, cache_dir  # noqa: F401  (re-exported)
+from ..cache import CACHE_ENV, cache_dir, write_atomic  # noqa: F401  (CACHE_ENV, cache_dir re-exported)
 
 __all__ = ["BodyStructure", "LinkStructure", "CompiledChain", "compile_chain", "parameter_names",
            "structure_key", "cache_dir"]
@@ -921,11 +919,7 @@ def compile_chain(structure) -> CompiledChain:
         source = _generate(structure)
         if path is not None:
             try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-                with os.fdopen(fd, "w") as fh:
-                    fh.write(source)
-                os.replace(tmp, path)
+                write_atomic(path, source)
             except OSError:  # a read-only cache is not an error: the derivation is simply redone
                 pass
     out = _MEMORY[key] = _load(source, key)
