@@ -44,7 +44,7 @@ CHAINS = ["single_link_chain", "tr_manipulator_chain", "rr_rigid_flexible", "rr_
 
 
 def _l9_gains(arm):
-    from flexstudy.taguchi import l9_array
+    from flexstudy.design.taguchi import l9_array
 
     a = arm.n_actuated
     names = arm.gain_names

@@ -31,10 +31,10 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import flexstudy  # noqa: E402
-from flexstudy.fastest import fastest_table  # noqa: E402
-from flexstudy.robustness import robustness_samples, sample_parameters  # noqa: E402
-from flexstudy.schedule import gain_schedule  # noqa: E402
-from flexstudy.study import design_gains  # noqa: E402
+from flexstudy.design.fastest import fastest_table  # noqa: E402
+from flexstudy.design.robustness import robustness_samples, sample_parameters  # noqa: E402
+from flexstudy.design.schedule import gain_schedule  # noqa: E402
+from flexstudy.design.study import design_gains  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SL_LEVELS = {"kp1": [1.0, 5.0, 25.0], "kd1": [0.5, 7.0, 26.0]}

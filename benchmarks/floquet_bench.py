@@ -19,7 +19,7 @@ run).  A solve that exceeds ``--budget`` seconds of wall clock is aborted; its
 time is then a lower bound and so is the speedup.
 
 Then, side by side in the same run: a ``--map-points`` squared stability map of
-each arm at the maps' tol 1e-7 (CPU seconds), and ``flexstudy.expm.expm_stack``
+each arm at the maps' tol 1e-7 (CPU seconds), and ``flexstudy.engine.expm.expm_stack``
 against ``scipy.linalg.expm`` on the same stacks of matrices.
 
 The last line of the output is ``speedup=<x> max_abs_diff=<e>``: the smallest
@@ -47,11 +47,11 @@ import scipy.linalg  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 import flexstudy  # noqa: E402
-from flexstudy.expm import expm_stack  # noqa: E402
-from flexstudy.floquet import METHODS  # noqa: E402
-from flexstudy.linsys import closed_loop  # noqa: E402
-from flexstudy.maps import stability_map  # noqa: E402
-from flexstudy.taguchi import l9_array  # noqa: E402
+from flexstudy.engine.expm import expm_stack  # noqa: E402
+from flexstudy.engine.floquet import METHODS  # noqa: E402
+from flexstudy.engine.linsys import closed_loop  # noqa: E402
+from flexstudy.design.maps import stability_map  # noqa: E402
+from flexstudy.design.taguchi import l9_array  # noqa: E402
 
 ARM_DIR = Path(__file__).resolve().parent.parent / "config" / "arms"
 

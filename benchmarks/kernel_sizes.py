@@ -8,7 +8,7 @@ For every size it times the engine's entry point ``propagate`` (one block of ``-
 steps of an affine system with 3 pieces, ``--batch`` entries, step determinants on: what a design or
 map batch does) with three kernels built from the same template, in one process:
 
-- ``specialised``: the kernel of ``flexstudy.kernels`` for that size (written-out product, unrolled);
+- ``specialised``: the kernel of ``flexstudy.engine.kernels`` for that size (written-out product, unrolled);
 - ``generic``: the one generic kernel (size read from the arguments);
 - ``contract``: the specialised kernel with ``fastmath={"contract"}`` (FMA fusion), the form the
   kernels had before their arithmetic was made a function of the source alone.
@@ -46,7 +46,7 @@ def main(argv=None):
     ap.add_argument("--cache", default=None, help="cache folder (default: a fresh temporary one)")
     args = ap.parse_args(argv)
     os.environ["FLEXSTUDY_CACHE_DIR"] = args.cache or tempfile.mkdtemp(prefix="flexstudy-bench-")
-    from flexstudy import kernels as K
+    from flexstudy.engine import kernels as K
 
     ref = reference_seconds()
     print(f"reference workload: {ref:.3f} s (CPU, best of 3)")

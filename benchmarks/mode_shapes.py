@@ -8,7 +8,7 @@ For each example arm it prints the first three natural frequencies with every jo
 in the mean configuration (the motion offsets), from the assumed-mode model
 (:meth:`flexstudy.models.base.ArmModel.locked_frequencies`: the elastic block of M and the
 Hessian of the potential) with ``modes.shape`` clamped_free and loaded and N = 1 .. ``--modes``
-modes per flexible link, and from :mod:`flexstudy.fe_beam` (``--elements`` Euler-Bernoulli
+modes per flexible link, and from :mod:`flexstudy.models.fe_beam` (``--elements`` Euler-Bernoulli
 elements per flexible link), as a Markdown table (the table of docs/chains.md).  Gravity plays
 no part (the examples have none, the FE model never).
 
@@ -22,8 +22,8 @@ import argparse
 import time
 from pathlib import Path
 
-from flexstudy.arms import arm_from_dict, read_yaml
-from flexstudy.fe_beam import locked_reference, with_modes
+from flexstudy.models.arms import arm_from_dict, read_yaml
+from flexstudy.models.fe_beam import locked_reference, with_modes
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = [

@@ -115,7 +115,7 @@ t = time.perf_counter()
 exec("".join(imports))  # the module-level flexstudy imports of common.smk, as written there
 out["imports of common.smk"] = time.perf_counter() - t
 import flexstudy.config as fcfg
-from flexstudy.arms import arm_file_path
+from flexstudy.models.arms import arm_file_path
 from flexstudy.validation import remember_validations, remembered
 for study in config["studies"].values():
     study["arm"] = str(arm_file_path(study["arm"], root))  # as common.smk does

@@ -39,10 +39,10 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import flexstudy  # noqa: E402
-from flexstudy.arms import arm_from_dict, read_yaml  # noqa: E402
-from flexstudy.maps import stability_map  # noqa: E402
-from flexstudy.study import design_gains  # noqa: E402
-from flexstudy.taguchi import l9_array  # noqa: E402
+from flexstudy.models.arms import arm_from_dict, read_yaml  # noqa: E402
+from flexstudy.design.maps import stability_map  # noqa: E402
+from flexstudy.design.study import design_gains  # noqa: E402
+from flexstudy.design.taguchi import l9_array  # noqa: E402
 
 ARM_DIR = Path(__file__).resolve().parent.parent / "config" / "arms"
 SL_LEVELS = {"kp1": [1.0, 5.0, 25.0], "kd1": [0.5, 7.0, 26.0]}

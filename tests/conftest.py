@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 import flexstudy
-from flexstudy.arms import read_yaml
+from flexstudy.models.arms import read_yaml
 
 REPO_ROOT = Path(__file__).parents[1]
 ARMS_DIR = REPO_ROOT / "config" / "arms"
@@ -47,7 +47,7 @@ def tr_table4_trials_7_9_dop853(tr_arm):
     import numpy as np
     from reference_monodromy import scipy_rho_max
 
-    from flexstudy.papers.discrepancies import _l9_gains
+    from flexstudy.report.papers.discrepancies import _l9_gains
 
     g = _l9_gains()
     return np.array([scipy_rho_max(tr_arm, np.pi, {f: v[j] for f, v in g.items()}) for j in (6, 8)])

@@ -3,7 +3,7 @@
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from flexstudy.linsys import closed_loop
+from flexstudy.engine.linsys import closed_loop
 
 
 def scipy_monodromy(arm, omega, gains, method="DOP853", rtol=1e-12, atol=1e-14):

@@ -21,9 +21,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import flexstudy
-from flexstudy.arms import arm_from_dict, read_yaml
+from flexstudy.models.arms import arm_from_dict, read_yaml
 from flexstudy.errors import ConfigError
-from flexstudy.modes import mode_shape
+from flexstudy.models.modes import mode_shape
 from flexstudy.models import symbolic
 
 ARMS = Path(__file__).parents[1] / "config" / "arms"
@@ -101,7 +101,7 @@ def test_single_link_options_equal_the_hand_written_options():
 def test_studies_on_the_chain_arms_reproduce_the_designed_gains(arms, study, chain, case, iterations):
     """The iterated Taguchi design on the chain arm gives the hand-written arm's gains and |rho|max to 1e-9."""
     from flexstudy.config import resolve_study
-    from flexstudy.study import design_gains
+    from flexstudy.design.study import design_gains
 
     cfg = read_yaml(Path(__file__).parents[1] / "config" / "config.yaml")
     c = resolve_study(cfg["studies"][study], case)
@@ -220,7 +220,7 @@ def _brute_energies(data, q, qd, nodes=60):
 
 
 def symbolic_roots(n):
-    from flexstudy.modes import clamped_free_roots
+    from flexstudy.models.modes import clamped_free_roots
 
     return list(clamped_free_roots(n))
 
@@ -323,8 +323,8 @@ def test_undamped_uncontrolled_chain_conserves_energy_at_large_amplitude(name):
 def test_nonlinear_minus_linear_is_second_order_on_a_chain():
     """As tests/test_nonlinear.py: with forcing scale s = 0.1 -> 0.001 the relative nonlinear-linear
     gap falls 100x in every coordinate (rr_rigid_flexible, Omega = pi, a stable gain set)."""
-    from flexstudy.nonlinear import simulate_nonlinear
-    from flexstudy.periodic import periodic_response
+    from flexstudy.response.nonlinear import simulate_nonlinear
+    from flexstudy.response.periodic import periodic_response
 
     # 4x the Magnus substeps of the arm file: the linear periodic velocities of the stiff second mode
     # (~540 rad/s) then carry ~1e-9 relative error instead of ~3e-7, below the gap at s = 0.001
@@ -355,8 +355,8 @@ def test_nonlinear_check_of_the_two_flexible_chain_at_ten_times_its_deflection()
     elastic coordinates has no positive definite M(q) there).  Over one period from the linear
     periodic state the nonlinear closed loop stays regular (M(q) positive definite) and its gap to
     the linear response is second order: relative to the response, 10x the gap at s = 1."""
-    from flexstudy.nonlinear import simulate_nonlinear
-    from flexstudy.periodic import periodic_response
+    from flexstudy.response.nonlinear import simulate_nonlinear
+    from flexstudy.response.periodic import periodic_response
 
     data = _data("rr_two_flexible")
     data["numerics"]["periodic_substeps"] = 16  # the linear response to ~1e-6: far below the gaps (>= 1e-3)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from flexstudy.arms import load_arm, read_yaml
+from flexstudy.models.arms import load_arm, read_yaml
 from flexstudy.config import check_config
 from flexstudy.errors import ConfigError
 from flexstudy.validation import memo_get, memo_key, remember_validations, remembered, validate

@@ -1,4 +1,4 @@
-"""Evidence for the disagreements with the T-R paper (flexstudy.papers.discrepancies)."""
+"""Evidence for the disagreements with the T-R paper (flexstudy.report.papers.discrepancies)."""
 
 import numpy as np
 import pytest
@@ -7,8 +7,8 @@ import flexstudy
 from reference_monodromy import scipy_rho_max
 
 from flexstudy import ConfigError, NumericalError
-from flexstudy.papers import discrepancies as D
-from flexstudy.papers.reference import PAPERS
+from flexstudy.report.papers import discrepancies as D
+from flexstudy.report.papers.reference import PAPERS
 
 PI = np.pi
 

@@ -1,4 +1,4 @@
-"""The fastest decay within the Taguchi gain box (flexstudy.fastest)."""
+"""The fastest decay within the Taguchi gain box (flexstudy.design.fastest)."""
 
 import math
 
@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 
 import flexstudy
-from flexstudy.fastest import fastest_decay, fastest_table, gain_box
-from flexstudy.robustness import engine_options
-from flexstudy.study import design_gains
+from flexstudy.design.fastest import fastest_decay, fastest_table, gain_box
+from flexstudy.design.robustness import engine_options
+from flexstudy.design.study import design_gains
 
 LEVELS = {"kp1": [1.0, 5.0, 25.0], "kd1": [0.5, 7.0, 26.0]}
 

@@ -1,4 +1,4 @@
-"""Model options of the single-link arm and the fidelity studies (flexstudy.fidelity, flexstudy.hifi).
+"""Model options of the single-link arm and the fidelity studies (flexstudy.response.fidelity, flexstudy.models.hifi).
 
 * N = 1 without options is the paper's model, bit for bit.
 * The options' equations of motion are the Lagrange equations of the link with the
@@ -25,11 +25,11 @@ from scipy.optimize import brentq
 
 import flexstudy
 from flexstudy import ConfigError
-from flexstudy.arms import read_yaml
-from flexstudy.fidelity import (MODEL_LEVELS, arm_variant, elastic_frequencies, fidelity_frame, fidelity_table,
+from flexstudy.models.arms import read_yaml
+from flexstudy.response.fidelity import (MODEL_LEVELS, arm_variant, elastic_frequencies, fidelity_frame, fidelity_table,
                                 mode_convergence_rows, variant_data)
-from flexstudy.modes import clamped_free_roots, mode_shape
-from flexstudy.papers.reference import PAPERS
+from flexstudy.models.modes import clamped_free_roots, mode_shape
+from flexstudy.report.papers.reference import PAPERS
 
 ARMS_DIR = Path(__file__).parents[1] / "config" / "arms"
 SL = ARMS_DIR / "single_link.yaml"
@@ -334,12 +334,12 @@ def test_fidelity_frame_and_table(data):
 
 
 def test_applied_law_torque_is_closer_to_the_nonlinear_truth(data):
-    """For one model, its own nonlinear closed-loop simulation (flexstudy.nonlinear) applies the
+    """For one model, its own nonlinear closed-loop simulation (flexstudy.response.nonlinear) applies the
     law to the true response: that torque is the truth for the model.  The applied-law torque on the
     linear response (tau1_law) is within 1.9 N m of it at 10 pi; the eq.-65 reconstruction (tau1),
     with the second-order terms the linearization drops, 8.8 N m (paper level, measured)."""
-    from flexstudy.nonlinear import nonlinear_table
-    from flexstudy.study import periodic_table
+    from flexstudy.response.nonlinear import nonlinear_table
+    from flexstudy.design.study import periodic_table
 
     omega = 10 * np.pi
     gains = dict(PAPERS["single_link_2023"]["gains"]["10pi"])
@@ -361,7 +361,7 @@ def test_mode_convergence_rows_start_from_the_paper_model(data):
     tab = mode_convergence_rows(data, "2pi", 2 * np.pi, gains, modes=(1, 2))
     assert list(tab["n_modes"]) == [1, 2]
     arm = flexstudy.load_arm(SL)
-    fl = flexstudy.stability.floquet(arm, 2 * np.pi, {k: np.array([v]) for k, v in gains.items()})
+    fl = flexstudy.engine.stability.floquet(arm, 2 * np.pi, {k: np.array([v]) for k, v in gains.items()})
     assert tab["rho_max"].iloc[0] == pytest.approx(float(fl.rho_max[0]), rel=1e-12)
     np.testing.assert_allclose(tab["omega_e1"].iloc[0], elastic_frequencies(arm)[0], rtol=1e-15)
     assert np.isnan(tab["omega_e2"].iloc[0]) and tab["omega_e2"].iloc[1] > 5 * tab["omega_e1"].iloc[1]
@@ -374,7 +374,7 @@ def test_mode_convergence_rows_start_from_the_paper_model(data):
 # ---------------------------------------------------------------- optional high-fidelity reference
 def test_hifi_ancf_model_agrees_with_the_best_level(data):
     pytest.importorskip("exudyn")
-    from flexstudy.hifi import hifi_response
+    from flexstudy.models.hifi import hifi_response
 
     arm = flexstudy.load_arm(SL)
     omega, gains = 6 * np.pi, dict(PAPERS["single_link_2023"]["gains"]["6pi"])
@@ -387,7 +387,7 @@ def test_hifi_ancf_model_agrees_with_the_best_level(data):
     assert tab.loc["gs", "rel_diff_y1"] < 0.015 and tab.loc["best", "rel_diff_y1"] < 0.015
     assert tab.loc["best", "max_tip_distance"] < 0.2 * tab.loc["paper", "max_tip_distance"]
     # the ANCF model's torque is the same law with the same rigid torque (observed 3e-12 N m) ...
-    from flexstudy.inverse import applied_actuator_forces
+    from flexstudy.response.inverse import applied_actuator_forces
 
     law = applied_actuator_forces(arm, omega, gains, hf["t"].to_numpy(), hf[["y1"]].to_numpy(), hf[["dy1"]].to_numpy())
     np.testing.assert_allclose(hf["tau1"], law[:, 0], rtol=0, atol=1e-9 * np.abs(law).max())

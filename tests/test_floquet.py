@@ -1,4 +1,4 @@
-"""The Floquet engine (flexstudy.floquet, flexstudy.expm) and the arms' multipliers.
+"""The Floquet engine (flexstudy.floquet, flexstudy.engine.expm) and the arms' multipliers.
 
 Tolerances: the Magnus integrators are of order 4 / 6 and exact for constant
 systems; the engine chooses its steps for a requested absolute accuracy ``tol``
@@ -18,8 +18,8 @@ from scipy.integrate import solve_ivp
 
 import flexstudy
 from flexstudy import NumericalError
-from flexstudy.expm import expm_stack
-from flexstudy.floquet import (
+from flexstudy.engine.expm import expm_stack
+from flexstudy.engine.floquet import (
     METHODS,
     AffineSystem,
     FunctionSystem,
@@ -29,9 +29,9 @@ from flexstudy.floquet import (
     solve_floquet,
     tree_product,
 )
-from flexstudy.linsys import closed_loop
-from flexstudy.papers.reference import PAPERS
-from flexstudy.taguchi import l9_array
+from flexstudy.engine.linsys import closed_loop
+from flexstudy.report.papers.reference import PAPERS
+from flexstudy.design.taguchi import l9_array
 
 TWO_PI = 2.0 * np.pi
 
@@ -681,7 +681,7 @@ def test_kernels_compile_into_the_cache_folder_and_say_so(tmp_path):
     import sys
 
     code = ("import numpy as np, scipy.linalg\n"
-            "from flexstudy.expm import expm_stack\n"
+            "from flexstudy.engine.expm import expm_stack\n"
             "a = np.array([[[0.3, -1.2], [2.0, -0.4]]])\n"
             "print(abs(expm_stack(a)[0] - scipy.linalg.expm(a[0])).max())\n")
     env = {**os.environ, "FLEXSTUDY_CACHE_DIR": str(tmp_path)}
@@ -702,7 +702,7 @@ def test_generic_source_reads_the_size_in_every_function_that_uses_it():
     # nowhere else defines it (a function added to the template without an entry in _SIZE_OF fails)
     import ast
 
-    from flexstudy import kernels as K
+    from flexstudy.engine import kernels as K
 
     tree = ast.parse(K._generic_source())
     assert not any(isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "M" for t in n.targets)
@@ -717,7 +717,7 @@ def test_generic_source_reads_the_size_in_every_function_that_uses_it():
 def _kernel_outputs(mod, m, seed):
     # every path of the entry points: affine and by values, Magnus 4 and 6, whole product and groups,
     # real and complex exponentials
-    from flexstudy.kernels import NO_COEF, no_values
+    from flexstudy.engine.kernels import NO_COEF, no_values
 
     rng = np.random.default_rng(seed)
     L, b = 24, 3
@@ -741,11 +741,11 @@ def _kernel_outputs(mod, m, seed):
     return res
 
 
-@pytest.mark.parametrize("m", sorted(__import__("flexstudy.kernels", fromlist=["SPECIALISED"]).SPECIALISED))
+@pytest.mark.parametrize("m", sorted(__import__("flexstudy.engine.kernels", fromlist=["SPECIALISED"]).SPECIALISED))
 def test_specialised_and_generic_kernels_are_bit_identical(m):
     # the set of specialised sizes trades compilation time for speed only: a specialised kernel and
     # the generic one give the same bits on every path (no FMA contraction, same operation order)
-    from flexstudy import kernels as K
+    from flexstudy.engine import kernels as K
 
     spec = K.kernels(m)
     gen = K._generic()
@@ -755,7 +755,7 @@ def test_specialised_and_generic_kernels_are_bit_identical(m):
 
 
 def test_specialise_setting_is_validated(monkeypatch):
-    from flexstudy import kernels as K
+    from flexstudy.engine import kernels as K
 
     monkeypatch.setenv(K.SPECIALISE_ENV, "4, 12")
     assert K.specialised_sizes() == {4, 12}
@@ -770,9 +770,9 @@ def test_specialise_setting_is_validated(monkeypatch):
 def test_written_out_product_is_the_templates_loop(m):
     # the generated _mm of each size (what the kernels compile) equals a @ b to rounding, as plain
     # Python arithmetic: a wrong index in the generator fails here for some size
-    from flexstudy.kernels import _mm_source
+    from flexstudy.engine.kernels import _mm_source
 
-    from flexstudy._fma import fma
+    from flexstudy.engine._fma import fma
 
     src = _mm_source(m).replace("@njit", "# @njit")
     ns = {"fma": fma}
@@ -789,7 +789,7 @@ def test_a_wrong_kernel_is_refused_before_use(monkeypatch):
     # _self_check compares a loaded kernel with scipy: a kernel whose step exponential is off (here the
     # product left at the identity for the large step) raises with the file named, instead of
     # producing results
-    from flexstudy import kernels as K
+    from flexstudy.engine import kernels as K
 
     mod = K.kernels(4)
 
@@ -807,7 +807,7 @@ def test_a_wrong_kernel_is_refused_before_use(monkeypatch):
 def test_observed_order_recovers_the_model_order():
     # differences of a model error C N^-q: successive differences between counts N0 < N1 < N2 give
     # back q (closed form for equal ratios, bisection otherwise), 1 on a sign change, p undetermined
-    from flexstudy.floquet import _observed_order
+    from flexstudy.engine.floquet import _observed_order
 
     def diffs(q, n0, n1, n2, c=3.0):
         e = [c * n ** -q for n in (n0, n1, n2)]
@@ -828,9 +828,9 @@ def test_observed_order_recovers_the_model_order():
 def test_written_out_node_sums_are_the_templates_loop(m):
     # the generated _assemble (P at the Gauss nodes of an affine system, sum_c coef[e, c] G[k, q, c])
     # equals the sum by numpy for every node, entry and step
-    from flexstudy.kernels import _assemble_source
+    from flexstudy.engine.kernels import _assemble_source
 
-    from flexstudy._fma import fma
+    from flexstudy.engine._fma import fma
 
     ns = {"fma": fma}
     exec(_assemble_source(m).replace("@njit", "# @njit"), ns)

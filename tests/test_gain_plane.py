@@ -1,11 +1,11 @@
-"""Tests of flexstudy.gain_plane: the grid of a stability map (no Floquet problem is solved here)."""
+"""Tests of flexstudy.design.gain_plane: the grid of a stability map (no Floquet problem is solved here)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from flexstudy.errors import ConfigError
-from flexstudy.gain_plane import map_grid, taguchi_path, widen_range
+from flexstudy.design.gain_plane import map_grid, taguchi_path, widen_range
 
 
 def levels(path):

@@ -1,4 +1,4 @@
-"""Inverse dynamics from the periodic response (flexstudy.inverse)."""
+"""Inverse dynamics from the periodic response (flexstudy.response.inverse)."""
 
 from types import SimpleNamespace
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from flexstudy import ConfigError
-from flexstudy.inverse import applied_actuator_forces, inverse_dynamics
-from flexstudy.periodic import periodic_response
+from flexstudy.response.inverse import applied_actuator_forces, inverse_dynamics
+from flexstudy.response.periodic import periodic_response
 
 TWO_PI = 2.0 * np.pi
 

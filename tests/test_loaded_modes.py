@@ -1,4 +1,4 @@
-"""Loaded assumed modes (``modes.shape: loaded``) and the finite-element reference (flexstudy.fe_beam).
+"""Loaded assumed modes (``modes.shape: loaded``) and the finite-element reference (flexstudy.models.fe_beam).
 
 The FE model is checked against exact answers (clamped-free roots; the loaded beam's frequency
 equation); the loaded shapes against their own invariants (Rayleigh quotients, orthogonality with
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from flexstudy import ConfigError
-from flexstudy.arms import arm_from_dict, read_yaml
-from flexstudy.fe_beam import locked_chain_fe, locked_reference, with_modes
-from flexstudy.modes import (TipLoad, clamped_free_roots, loaded_frequency_equation, loaded_roots, modal_constants,
+from flexstudy.models.arms import arm_from_dict, read_yaml
+from flexstudy.models.fe_beam import locked_chain_fe, locked_reference, with_modes
+from flexstudy.models.modes import (TipLoad, clamped_free_roots, loaded_frequency_equation, loaded_roots, modal_constants,
                              mode_shape)
 
 DATA = Path(__file__).parent / "data"

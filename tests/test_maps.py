@@ -1,13 +1,13 @@
-"""Stability maps and Omega sweeps (flexstudy.maps) against the Floquet engine."""
+"""Stability maps and Omega sweeps (flexstudy.design.maps) against the Floquet engine."""
 
 import numpy as np
 import pytest
 
 import flexstudy
-from flexstudy import maps
+from flexstudy.design import maps
 from flexstudy.errors import ConfigError
-from flexstudy.floquet import required_steps
-from flexstudy.linsys import closed_loop
+from flexstudy.engine.floquet import required_steps
+from flexstudy.engine.linsys import closed_loop
 
 SL_KP = np.array([0.0, 7.5, 22.0, 41.0])
 SL_KD = np.array([0.0, 4.0, 29.0])

@@ -17,9 +17,9 @@ from linearization import assert_mck_match
 
 import flexstudy
 from flexstudy import ConfigError
-from flexstudy.arms import read_yaml
+from flexstudy.models.arms import read_yaml
 from flexstudy.models import SingleLinkArm, TRManipulatorArm
-from flexstudy.modes import modal_constants, mode_shape
+from flexstudy.models.modes import modal_constants, mode_shape
 
 ARMS_DIR = Path(__file__).parents[1] / "config" / "arms"
 SINGLE_LINK_FILE = ARMS_DIR / "single_link.yaml"

@@ -1,4 +1,4 @@
-"""Clamped-free assumed modes and their modal constants (flexstudy.modes)."""
+"""Clamped-free assumed modes and their modal constants (flexstudy.models.modes)."""
 
 import math
 
@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from flexstudy import ConfigError
-from flexstudy.modes import clamped_free_roots, modal_constants, mode_shape
+from flexstudy.models.modes import clamped_free_roots, modal_constants, mode_shape
 
-from flexstudy.papers.reference import PAPERS
+from flexstudy.report.papers.reference import PAPERS
 
-# The papers' printed constants (from flexstudy.papers.reference, never retyped), all
+# The papers' printed constants (from flexstudy.report.papers.reference, never retyped), all
 # computed with beta_1 l = 1.875 (not the exact root).  Our names -> the reference's keys.
 _KEYS = {"C1": "C", "D1": "D", "m11": "m", "k11": "k_star", "X1": "X_tip"}
 SINGLE_LINK_PAPER = PAPERS["single_link_2023"]["modal_constants"]  # below Table I (l = 0.9 m)
@@ -230,7 +230,7 @@ def test_the_tabulated_200_node_rule_is_gauss_legendre():
     """The 200-node rule the modal integrals use (read from the package's table) against numpy's
     leggauss(200), and against exact integrals: sum_k w_k P_n(u_k) = 2 for n = 0 and 0 for
     1 <= n <= 399 (a 200-node Gauss rule is exact to degree 399)."""
-    from flexstudy.modes import _GAUSS_NODES, _gauss_unit
+    from flexstudy.models.modes import _GAUSS_NODES, _gauss_unit
 
     u, w = _gauss_unit(_GAUSS_NODES)
     assert u.shape == w.shape == (200,) and np.all(np.diff(u) > 0) and np.all(w > 0)

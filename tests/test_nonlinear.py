@@ -1,4 +1,4 @@
-"""The nonlinear closed loop (flexstudy.nonlinear): energy balance of the equations of motion,
+"""The nonlinear closed loop (flexstudy.response.nonlinear): energy balance of the equations of motion,
 agreement with the linearization as the perturbation shrinks, periodicity of the settled
 solution, and the verification table."""
 
@@ -10,11 +10,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import flexstudy
-from flexstudy.arms import read_yaml
-from flexstudy.nonlinear import closed_loop_rhs, nonlinear_settings, nonlinear_table, simulate_nonlinear, \
+from flexstudy.models.arms import read_yaml
+from flexstudy.response.nonlinear import closed_loop_rhs, nonlinear_settings, nonlinear_table, simulate_nonlinear, \
     verification_rows, verification_table
-from flexstudy.periodic import periodic_response
-from flexstudy.study import inverse_table, periodic_table
+from flexstudy.response.periodic import periodic_response
+from flexstudy.design.study import inverse_table, periodic_table
 
 ARMS_DIR = Path(__file__).parents[1] / "config" / "arms"
 SINGLE_LINK_FILE = ARMS_DIR / "single_link.yaml"
@@ -216,7 +216,7 @@ def test_contraction_proxy_alone_is_not_convergence(settled, caplog):
     code reported converged=True whenever the proxy held)."""
     arm, omega, gains, per, _, _ = settled
     x0 = np.concatenate([per[["y1", "y2"]].to_numpy()[0], per[["dy1", "dy2"]].to_numpy()[0]])
-    with caplog.at_level("WARNING", logger="flexstudy.nonlinear"):
+    with caplog.at_level("WARNING", logger="flexstudy.response.nonlinear"):
         res = simulate_nonlinear(arm, omega, gains, x0, periods=5, accelerate=False, contraction_tol=0.99)
     assert res.stop == "contracted" and res.periods == 1
     assert res.settle_residual > 1e-8
@@ -230,7 +230,7 @@ def test_relative_difference_against_zero_amplitude_is_not_zero(settled, caplog)
     arm, omega, gains, per, nl, _ = settled
     inv = inverse_table(arm, omega, per)
     per0 = per.assign(y2=0.0)
-    with caplog.at_level("WARNING", logger="flexstudy.nonlinear"):
+    with caplog.at_level("WARNING", logger="flexstudy.response.nonlinear"):
         r = verification_rows(arm, "single_link", "10pi", per0, inv, nl).iloc[0]
     assert r["max_abs_y2"] == 0.0 and r["max_abs_diff_y2"] > 0
     assert r["rel_diff_y2"] is None or np.isnan(r["rel_diff_y2"])

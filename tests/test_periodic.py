@@ -1,4 +1,4 @@
-"""Periodic response of the forced closed loop (flexstudy.periodic)."""
+"""Periodic response of the forced closed loop (flexstudy.response.periodic)."""
 
 import numpy as np
 import pytest
@@ -6,9 +6,9 @@ from scipy.integrate import solve_ivp
 
 import flexstudy
 from flexstudy import ConfigError, UnstableError
-from flexstudy.linsys import closed_loop
-from flexstudy.papers.reference import PAPERS
-from flexstudy.periodic import periodic_response, transient_response
+from flexstudy.engine.linsys import closed_loop
+from flexstudy.report.papers.reference import PAPERS
+from flexstudy.response.periodic import periodic_response, transient_response
 from reference_monodromy import scipy_rho_max
 
 TWO_PI = 2.0 * np.pi
@@ -226,7 +226,7 @@ def _cond_bounds(arm, omega, gains):
 @pytest.mark.parametrize("kp1, ill", [(PAPERS["tr_2022"]["gains"]["1pi"]["kp1"], False), (1e-6, True)])
 def test_condition_number_of_i_minus_phi(tr_arm, caplog, kp1, ill):
     gains = _tr_pi_gains(kp1)
-    with caplog.at_level("WARNING", logger="flexstudy.periodic"):
+    with caplog.at_level("WARNING", logger="flexstudy.response.periodic"):
         pr = periodic_response(tr_arm, np.pi, gains)
     direct, lower = _cond_bounds(tr_arm, np.pi, gains)
     # the same number from the homogeneous engine's Phi (not the augmented one) ...
@@ -248,7 +248,7 @@ def test_nearly_singular_i_minus_phi_raises(tr_arm):
 
 
 def test_periodic_table_reports_the_condition_number(single_link_arm):
-    from flexstudy.study import periodic_table
+    from flexstudy.design.study import periodic_table
 
     df, meta = periodic_table(single_link_arm, 6.0 * np.pi, {"kp1": 22.2910, "kd1": 6.7290})
     assert df["condition_number"].nunique() == 1

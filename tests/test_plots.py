@@ -1,4 +1,4 @@
-"""Tests of flexstudy.plots on small synthetic tables (no ODE is integrated)."""
+"""Tests of flexstudy.report.plots on small synthetic tables (no ODE is integrated)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from matplotlib import colors as mcolors
 from matplotlib.figure import Figure
 
 import flexstudy
-from flexstudy import plots
-from flexstudy.arms import read_yaml
+from flexstudy.report import plots
+from flexstudy.models.arms import read_yaml
 from flexstudy.errors import ConfigError
 
 from conftest import SINGLE_LINK_FILE, TR_FILE
@@ -423,7 +423,7 @@ def test_importing_the_package_does_not_import_matplotlib():
     import subprocess
     import sys
 
-    code = "import sys, flexstudy.plots, flexstudy.config; print('matplotlib' in sys.modules)"
+    code = "import sys, flexstudy.report.plots, flexstudy.config; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 

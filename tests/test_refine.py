@@ -1,4 +1,4 @@
-"""Refinement of stalled Taguchi gains (flexstudy.refine)."""
+"""Refinement of stalled Taguchi gains (flexstudy.design.refine)."""
 
 from types import SimpleNamespace
 
@@ -8,8 +8,8 @@ from reference_monodromy import scipy_rho_max
 
 import flexstudy
 from flexstudy import ConfigError
-from flexstudy.papers.reference import PAPERS
-from flexstudy.refine import GAIN_FLOOR, refine_gains
+from flexstudy.report.papers.reference import PAPERS
+from flexstudy.design.refine import GAIN_FLOOR, refine_gains
 
 
 def _analytic(gains):
@@ -31,7 +31,7 @@ def test_nelder_mead_reaches_rho_d_of_an_analytic_function():
 
 def test_a_failed_nelder_mead_says_so(caplog):
     # 5 evaluations cannot converge: the old code returned no word of scipy's failure
-    with caplog.at_level("WARNING", logger="flexstudy.refine"):
+    with caplog.at_level("WARNING", logger="flexstudy.design.refine"):
         r = refine_gains(_analytic, {"kp1": 4.0, "kd1": 2.0}, 0.5, "nelder_mead", maxiter=5)
     assert r["refine_success"] is False and r["converged"] is False
     assert "Maximum number of function evaluations" in r["message"]
@@ -40,7 +40,7 @@ def test_a_failed_nelder_mead_says_so(caplog):
 
 
 def test_non_positive_start_gains_are_not_clamped_silently(caplog):
-    with caplog.at_level("WARNING", logger="flexstudy.refine"):
+    with caplog.at_level("WARNING", logger="flexstudy.design.refine"):
         r = refine_gains(_analytic, {"kp1": -0.5, "kd1": 2.0}, 0.5, "nelder_mead", tol=1e-8)
     assert r["start_clamped"] == ["kp1"]
     assert "starting gains ['kp1'] <= 0 replaced by 1e-12" in r["message"]
@@ -51,7 +51,7 @@ def test_non_positive_start_gains_are_not_clamped_silently(caplog):
 
 @pytest.mark.parametrize("restarts, iterations", [(1, 1), (3, 30)])
 def test_restart_reports_success_only_when_converged(caplog, restarts, iterations):
-    with caplog.at_level("WARNING", logger="flexstudy.refine"):
+    with caplog.at_level("WARNING", logger="flexstudy.design.refine"):
         r = refine_gains(_analytic, {"kp1": 4.0, "kd1": 2.0}, 0.5, "restart", restarts=restarts,
                          iterations=iterations)
     assert r["refine_success"] == r["converged"] == (abs(r["rho_max"] - 0.5) <= 1e-6)
@@ -86,7 +86,7 @@ def test_tr_4pi_from_the_printed_gains(tr_arm):
 
 
 def test_gains_table_carries_the_refinement_status(single_link_arm):
-    from flexstudy.study import design_gains
+    from flexstudy.design.study import design_gains
 
     levels = {"kp1": [1.0, 5.0, 25.0], "kd1": [0.5, 7.0, 26.0]}  # Table II
     _, _, plain = design_gains(single_link_arm, "2pi", 2 * np.pi, 0.3, levels, iterations=2)

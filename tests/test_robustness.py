@@ -1,4 +1,4 @@
-"""Robustness of designed gains to sampled arm parameters (flexstudy.robustness) and its configuration checks."""
+"""Robustness of designed gains to sampled arm parameters (flexstudy.design.robustness) and its configuration checks."""
 
 import copy
 import math
@@ -13,11 +13,11 @@ import pytest
 import yaml
 
 import flexstudy
-from flexstudy.arms import arm_from_dict, read_yaml
+from flexstudy.models.arms import arm_from_dict, read_yaml
 from flexstudy.config import check_config, resolve_study
 from flexstudy.errors import ConfigError
-from flexstudy.modes import modal_constants
-from flexstudy.robustness import (engine_options, parameter_bounds, robust_design, robustness_case, robustness_samples, rho_on_arms,
+from flexstudy.models.modes import modal_constants
+from flexstudy.design.robustness import (engine_options, parameter_bounds, robust_design, robustness_case, robustness_samples, rho_on_arms,
                                   sample_parameters, sampled_arm)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -215,8 +215,8 @@ def test_sampled_arm_recomputes_loaded_shapes():
     (the loaded roots depend on the length and the payload, not only on the nominal arm)."""
     import copy
 
-    from flexstudy.arms import arm_from_dict, read_yaml
-    from flexstudy.robustness import sampled_arm
+    from flexstudy.models.arms import arm_from_dict, read_yaml
+    from flexstudy.design.robustness import sampled_arm
 
     d = read_yaml("config/arms/single_link.yaml")
     d["modes"] = {"count": 2, "shape": "loaded"}

@@ -1,4 +1,4 @@
-"""Gain schedules over Omega (flexstudy.schedule) and decay-rate targets (flexstudy.targets)."""
+"""Gain schedules over Omega (flexstudy.design.schedule) and decay-rate targets (flexstudy.design.targets)."""
 
 import math
 
@@ -10,11 +10,11 @@ from scipy.integrate import solve_ivp
 import flexstudy
 from flexstudy.config import resolve_schedule, resolve_study
 from flexstudy.errors import ConfigError
-from flexstudy.linsys import closed_loop
-from flexstudy.schedule import correct_gains, gain_schedule, seed_from_cases
-from flexstudy.stability import floquet
-from flexstudy.study import design_gains
-from flexstudy.targets import decay_rate, resolve_target, rho_from_decay_rate
+from flexstudy.engine.linsys import closed_loop
+from flexstudy.design.schedule import correct_gains, gain_schedule, seed_from_cases
+from flexstudy.engine.stability import floquet
+from flexstudy.design.study import design_gains
+from flexstudy.design.targets import decay_rate, resolve_target, rho_from_decay_rate
 
 LEVELS = {"kp1": [1.0, 5.0, 25.0], "kd1": [0.5, 7.0, 26.0]}
 SEED = {"10pi": {"omega": 10 * math.pi, "rho_d": 0.4, "gains": {"kp1": 20.1903, "kd1": 5.4368}}}
@@ -132,9 +132,9 @@ def test_rule_schedule_does_not_depend_on_its_grid():
     import math
 
     from flexstudy import load_arm
-    from flexstudy.papers.reference import PAPERS
-    from flexstudy.schedule import rule_schedule
-    from flexstudy.stability import floquet
+    from flexstudy.report.papers.reference import PAPERS
+    from flexstudy.design.schedule import rule_schedule
+    from flexstudy.engine.stability import floquet
 
     arm = load_arm("config/arms/single_link.yaml")
     rule = {"reference": {"kp1": 20.0, "kd1": 6.0}, "box": {"kp1": [0.5, 500.0], "kd1": [0.1, 100.0]}}

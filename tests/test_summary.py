@@ -1,4 +1,4 @@
-"""The reproduction at a glance (flexstudy.summary) on synthetic tables built by flexstudy.tables.
+"""The reproduction at a glance (flexstudy.report.summary) on synthetic tables built by flexstudy.report.tables.
 
 The stage tables and the "printed" reference values here are made up; the expected rows are worked
 out by hand from them (the papers' own values are checked on the workflow's tables elsewhere).
@@ -12,10 +12,10 @@ import pytest
 from docutils.core import publish_parts
 
 from flexstudy.errors import ConfigError
-from flexstudy.summary import (BEGIN, END, ROW_KINDS, SummaryRow, check_block, main, paper_item, summary_rows,
+from flexstudy.report.summary import (BEGIN, END, ROW_KINDS, SummaryRow, check_block, main, paper_item, summary_rows,
                                to_html, to_markdown, to_rst)
-from flexstudy.tables import TABLE_KINDS, build_table
-from flexstudy.taguchi import snr
+from flexstudy.report.tables import TABLE_KINDS, build_table
+from flexstudy.design.taguchi import snr
 
 RHO_OURS = [0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.97, 0.98, 0.99]
 RHO_PRINTED = [0.5, 0.6, 0.72, 0.8, 0.9001, 0.95, 0.97, 0.98, 0.99]  # trial 3 off, trial 5 one unit off

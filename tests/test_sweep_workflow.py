@@ -9,7 +9,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from flexstudy.sweep_results import read_dataset
+from flexstudy.sweeps.dataset import read_dataset
 from test_workflow import ROOT, _env, _snakemake_cmd
 
 SMOKE = ROOT / "tests" / "data" / "sweep_smoke.yaml"

@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 from scipy.optimize import brentq
 
-from flexstudy.arms import read_yaml
+from flexstudy.models.arms import read_yaml
 from flexstudy.errors import ConfigError
-from flexstudy.stability import floquet
-from flexstudy.sweep_compute import compute_block, compute_points
-from flexstudy.sweep_results import largest_feasible, sobol_indices
-from flexstudy.sweeps import arm_data_at, resolve_sweep, sweep_blocks, sweep_points
+from flexstudy.engine.stability import floquet
+from flexstudy.sweeps.compute import compute_block, compute_points
+from flexstudy.sweeps.dataset import largest_feasible, sobol_indices
+from flexstudy.sweeps.spec import arm_data_at, resolve_sweep, sweep_blocks, sweep_points
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM = str(ROOT / "config" / "arms" / "single_link.yaml")
@@ -161,7 +161,7 @@ def test_results_do_not_depend_on_the_block(grid):
 
 
 def test_converged_designs_meet_the_target_on_a_tighter_engine(grid):
-    from flexstudy.arms import arm_from_dict
+    from flexstudy.models.arms import arm_from_dict
 
     sw, pts, res = grid
     d = res["design"]
@@ -180,7 +180,7 @@ def test_converged_designs_meet_the_target_on_a_tighter_engine(grid):
 def test_the_design_is_the_nearest_point_of_the_target_set(grid):
     """Brute force in the (ln kp1, ln kd1) plane: along 48 rays from the reference, the distance at which
     |rho|max first reaches rho_d (brentq); the design's distance equals the smallest of them."""
-    from flexstudy.arms import arm_from_dict
+    from flexstudy.models.arms import arm_from_dict
 
     sw, pts, res = grid
     r = res["design"].iloc[0]
@@ -274,8 +274,8 @@ def test_sobol_indices_of_the_ishigami_function():
 
 def test_the_fast_arm_path_builds_the_arm_of_the_file():
     """A point's arm by parameter replacement equals the arm read from the point's file content."""
-    from flexstudy.arms import arm_from_dict
-    from flexstudy.sweep_compute import _arm_index, _fast_path
+    from flexstudy.models.arms import arm_from_dict
+    from flexstudy.sweeps.compute import _arm_index, _fast_path
 
     s = _spec(axes={"length": {"values": [0.7]}, "payload_mass": {"values": [0.25]}, "youngs_modulus": {"values": [6.5e10]},
                     "omega_over_pi": {"values": [4.0]}})

@@ -1,13 +1,15 @@
-"""Tests of flexstudy.tables: the table-kind registry and the fidelity summary (synthetic tables)."""
+"""Tests of flexstudy.report.tables: the table-kind registry and the fidelity summary (synthetic tables)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from flexstudy import config, tables
+from flexstudy import config
+
+from flexstudy.report import tables
 from flexstudy.errors import ConfigError
-from flexstudy.plots.registry import FIGURE_KINDS
-from flexstudy.arms import read_yaml
+from flexstudy.report.plots.registry import FIGURE_KINDS
+from flexstudy.models.arms import read_yaml
 
 from conftest import REPO_ROOT
 

@@ -1,4 +1,4 @@
-"""Iterated Taguchi design on the L9(3^4) array (flexstudy.taguchi)."""
+"""Iterated Taguchi design on the L9(3^4) array (flexstudy.design.taguchi)."""
 
 import logging
 from types import SimpleNamespace
@@ -8,8 +8,8 @@ import pytest
 
 import flexstudy
 from flexstudy import ConfigError
-from flexstudy.papers.reference import PAPERS
-from flexstudy.taguchi import l9_array, level_means, refine_levels, run_taguchi, snr
+from flexstudy.report.papers.reference import PAPERS
+from flexstudy.design.taguchi import l9_array, level_means, refine_levels, run_taguchi, snr
 
 TWO_PI = 2.0 * np.pi
 
@@ -192,7 +192,7 @@ def test_run_taguchi_records_and_calls():
 
 
 def test_run_taguchi_logs_progress(caplog):
-    with caplog.at_level(logging.INFO, logger="flexstudy.taguchi"):
+    with caplog.at_level(logging.INFO, logger="flexstudy.design.taguchi"):
         run_taguchi(_synthetic(), TABLE_II, rho_d=0.2, iterations=2)
     assert sum("iteration" in r.getMessage() for r in caplog.records) == 2
 

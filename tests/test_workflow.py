@@ -138,7 +138,7 @@ def test_data_contract(smoke_run):
     res = smoke_run / "results"
     mc = pd.read_parquet(res / "single_link" / "modal_constants.parquet")
     assert {"mode", "beta_l", "X_tip", "C", "D", "m", "k_star"} <= set(mc.columns)
-    from flexstudy.papers.reference import PAPERS  # printed values come from the reference module only
+    from flexstudy.report.papers.reference import PAPERS  # printed values come from the reference module only
 
     assert abs(mc["C"].iloc[0] - PAPERS["single_link_2023"]["modal_constants"]["C"]) < 1e-9
 
@@ -341,10 +341,10 @@ def test_hifi_target_is_its_own_dag(tmp_path):
 
 
 def test_summary_is_generated_from_the_tables(smoke_run):
-    """results/summary.md is flexstudy.summary of the configured tables, byte for byte; rows of tables
+    """results/summary.md is flexstudy.report.summary of the configured tables, byte for byte; rows of tables
     without printed values (T-R Table 2 has no 9pi column) are left out."""
     from flexstudy.io import read_parquet
-    from flexstudy.summary import summary_rows, to_markdown
+    from flexstudy.report.summary import summary_rows, to_markdown
 
     studies = yaml.safe_load(SMOKE.read_text())["studies"]
     tables = [(name, {**spec, "study": sid}, read_parquet(smoke_run / "results" / "tables" / f"{name}.parquet"))

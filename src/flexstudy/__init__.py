@@ -7,7 +7,7 @@ The functional core of the flexstudy pipeline; it knows nothing of Snakemake.
 >>> rho = flexstudy.multipliers(arm, 2 * 3.141592653589793, {"kp1": [1.0], "kd1": [0.5]})
 
 :func:`load_arm` and :func:`arm_from_dict` are imported on first use, so that
-``import flexstudy.io`` (every workflow job) or ``import flexstudy.plots`` does not load the
+``import flexstudy.io`` (every workflow job) or ``import flexstudy.report.plots`` does not load the
 arm models and the JSON Schema validator.
 """
 
@@ -16,12 +16,12 @@ from __future__ import annotations
 import importlib
 
 from .errors import ConfigError, FlexStudyError, NumericalError, UnstableError
-from .stability import floquet, multipliers, rho_max  # numpy only; eager, so that `flexstudy.floquet` is the function
+from .engine.stability import floquet, multipliers, rho_max  # numpy only; eager, so that `flexstudy.floquet` is the function
 
 #: public name -> submodule defining it
 _LAZY = {
-    "load_arm": "arms",
-    "arm_from_dict": "arms",
+    "load_arm": "models.arms",
+    "arm_from_dict": "models.arms",
 }
 
 __all__ = [

@@ -15,11 +15,11 @@ import json
 import math
 from pathlib import Path
 
-from .arms import arm_file_path, load_arm
+from .models.arms import arm_file_path, load_arm
 from .errors import ConfigError
-from .plots.registry import FIGURE_KINDS
-from .tables import TABLE_KINDS
-from .targets import resolve_target
+from .report.plots.registry import FIGURE_KINDS
+from .report.tables import TABLE_KINDS
+from .design.targets import resolve_target
 from .validation import validate
 
 __all__ = ["check_config", "check_sweeps", "resolve_study", "resolve_schedule", "resolve_robustness", "schedule_omegas",
@@ -46,7 +46,7 @@ def case_omega(case: dict) -> float:
 def resolve_study(study: dict, case_id: str) -> dict:
     """Settings of one case with the study defaults filled in.
 
-    The target is ``rho_d`` or ``decay_rate`` (:func:`flexstudy.targets.resolve_target`); both are
+    The target is ``rho_d`` or ``decay_rate`` (:func:`flexstudy.design.targets.resolve_target`); both are
     returned, ``rho_d`` being the one the Taguchi design uses (:math:`\\rho_d = e^{\\sigma_d T}`).
     """
     case = study["cases"][case_id]
@@ -138,7 +138,7 @@ def resolve_schedule(study: dict) -> dict | None:
 
 def _check_uncertainty(arm, spec: dict, source: str, key: str) -> None:
     """Parameter names and ranges of a robustness block (names must be numeric parameters of the arm)."""
-    from .armbatch import parameter_bounds
+    from .engine.armbatch import parameter_bounds
 
     numeric = {k for k, v in arm.params.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     for name, u in spec["parameters"].items():
@@ -192,7 +192,7 @@ def check_sweeps(config: dict, source: str = "config/config.yaml", root=".") -> 
     """
     if not config.get("sweeps"):
         return {}
-    from .sweeps import resolve_sweep  # (imports pandas: only for a config with sweeps)
+    from .sweeps.spec import resolve_sweep  # (imports pandas: only for a config with sweeps)
 
     return {name: resolve_sweep(name, spec, source, root) for name, spec in config["sweeps"].items()}
 

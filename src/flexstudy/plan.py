@@ -21,10 +21,10 @@ params from it; the plan itself knows nothing of Snakemake.
 from __future__ import annotations
 
 from .config import resolve_schedule, resolve_study
-from .papers.reference import PAPERS
-from .plots.labels import arm_labels
-from .plots.registry import figure_kind
-from .tables import TABLE_KINDS
+from .report.papers.reference import PAPERS
+from .report.plots.labels import arm_labels
+from .report.plots.registry import figure_kind
+from .report.tables import TABLE_KINDS
 
 __all__ = ["Plan"]
 
@@ -52,7 +52,7 @@ class Plan:
         self.map_studies = [sid for sid, s in st.items() if "stability_map" in s]
         self.sweep_studies = [sid for sid, s in st.items() if "omega_sweep" in s]
         # the nonlinear check: a study's `nonlinear: {enabled, ...}` is optional; absent means enabled (the
-        # schema's default) with the settings of flexstudy.nonlinear.nonlinear_settings, which the job applies
+        # schema's default) with the settings of flexstudy.response.nonlinear.nonlinear_settings, which the job applies
         self.verification_studies = [sid for sid, s in st.items() if (s.get("nonlinear") or {}).get("enabled", True)]
         self.verification_cases = self.cases_of(self.verification_studies)
         # model fidelity: every study whose arm is a single_link model, unless `fidelity: {enabled: false}`
@@ -80,7 +80,7 @@ class Plan:
         return out
 
     def paper_gains(self, study: str, case: str):
-        """The gains the study's paper prints for a case (``flexstudy.papers.reference``), else None."""
+        """The gains the study's paper prints for a case (``flexstudy.report.papers.reference``), else None."""
         ref = PAPERS.get(self.studies[study].get("reference"), {})
         return ref.get("gains", {}).get(case)
 

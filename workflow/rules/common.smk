@@ -5,11 +5,11 @@ import sys
 from pathlib import Path
 
 import flexstudy.config as fcfg
-from flexstudy.arms import arm_file_path
+from flexstudy.models.arms import arm_file_path
 from flexstudy.errors import ConfigError
-from flexstudy.plots.labels import arm_labels
+from flexstudy.report.plots.labels import arm_labels
 from flexstudy.plan import Plan
-from flexstudy.tables import TABLE_KINDS
+from flexstudy.report.tables import TABLE_KINDS
 from flexstudy.validation import parameter_units, remember_validations, remembered
 
 # one BLAS / OpenMP thread per job, so `-j2` uses two cores
@@ -46,7 +46,7 @@ remembered("snakemake", config, _CONFIG_SCHEMA.read_text(encoding="utf-8"),
            lambda c: validate(c, str(_CONFIG_SCHEMA)), packages=("snakemake", "jsonschema", "referencing"))
 STUDIES = config.get("studies", {})
 if SWEEPS:
-    import flexstudy.sweeps as fsw
+    import flexstudy.sweeps.spec as fsw
 
     SWEEP_BLOCKS = {_n: fsw.sweep_blocks(_s) for _n, _s in SWEEPS.items()}
     SWEEP_SETTINGS = {_n: fsw.settings_hash(_s) for _n, _s in SWEEPS.items()}
@@ -55,7 +55,7 @@ else:
 
 
 def sweep_figure_specs(name):
-    import flexstudy.sweeps as fsw
+    import flexstudy.sweeps.spec as fsw
 
     return fsw.figure_specs(SWEEPS[name])
 

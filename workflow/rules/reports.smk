@@ -1,9 +1,9 @@
 # Paper tables and figures, built from the stage tables only (no ODE is integrated here), and the
 # reproduction at a glance (results/summary.md) built from the tables.
 # Report entries: one category per study (subcategories Tables and Figures), labelled by the paper item
-# each reproduces (flexstudy.plots.labels.paper_item: "Table VI", "Fig. 3", else the kind), its case(s) and caption.
+# each reproduces (flexstudy.report.plots.labels.paper_item: "Table VI", "Fig. 3", else the kind), its case(s) and caption.
 # Only lambdas here: plain functions beside rules trigger the linter's "Mixed rules and functions".
-from flexstudy.plots.labels import paper_item
+from flexstudy.report.plots.labels import paper_item
 
 # the case label of a table: its `case`, else the cases it reads (kinds reading gains or Floquet tables)
 _table_case = lambda sid, spec: (  # noqa: E731
@@ -21,7 +21,7 @@ _item_labels = lambda sid, name, spec, case, ext: {  # noqa: E731
 
 
 # One table job per study builds every configured table of the study (one process: the stage tables
-# are read once); each table is one registered kind (flexstudy.tables.TABLE_KINDS).
+# are read once); each table is one registered kind (flexstudy.report.tables.TABLE_KINDS).
 for _sid in TABLE_STUDIES:
 
     rule:
@@ -52,7 +52,7 @@ for _sid in TABLE_STUDIES:
 
 
 # One figure job per study draws every configured figure of the study (one process: matplotlib and the
-# tables are loaded once); each figure is one registered kind (flexstudy.plots.registry).
+# tables are loaded once); each figure is one registered kind (flexstudy.report.plots.registry).
 for _sid in FIGURE_STUDIES:
 
     rule:
@@ -85,7 +85,7 @@ for _sid in FIGURE_STUDIES:
 
 
 # The reproduction at a glance: every configured paper table, ours beside the printed values
-# (flexstudy.summary); the report's landing page (workflow/report/workflow.rst) includes summary.rst.
+# (flexstudy.report.summary); the report's landing page (workflow/report/workflow.rst) includes summary.rst.
 _SUMMARY_TABLES = [(sid, name) for sid in TABLE_STUDIES for name in STUDIES[sid]["tables"]]
 
 

@@ -2,7 +2,7 @@
 # hive-partitioned dataset results/sweeps/<sweep>/analysis=<analysis>/<block>.parquet; one job per sweep
 # for its summary, readings and figures, and one for its Sobol' indices when configured.
 # Rules are made per sweep (their outputs name the sweep's analyses); the blocks and their points come
-# from the configuration only (flexstudy.sweeps.sweep_blocks), never from which files exist.
+# from the configuration only (flexstudy.sweeps.spec.sweep_blocks), never from which files exist.
 
 _sweep_block_files = lambda n: [  # noqa: E731
     f"results/sweeps/{n}/analysis={a}/{b}.parquet" for b in SWEEP_BLOCKS[n] for a in SWEEPS[n].analyses

@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from flexstudy.plots.design import fig_fastest_decay, fig_robustness, fig_schedule
+from flexstudy.report.plots.design import fig_fastest_decay, fig_robustness, fig_schedule
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.plots import save
-from flexstudy.tables import to_html, to_markdown
+from flexstudy.report.plots import save
+from flexstudy.report.tables import to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

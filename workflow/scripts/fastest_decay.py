@@ -1,9 +1,9 @@
 """Smallest |rho|max within the gain box of the Taguchi design, per case (rule fastest_decay)."""
 
 from flexstudy import load_arm
-from flexstudy.fastest import fastest_table
+from flexstudy.design.fastest import fastest_table
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.study import gains_from_table
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

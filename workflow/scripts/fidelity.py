@@ -1,10 +1,10 @@
 """Periodic responses of the model levels paper / gs / best of every single-link case of a study
 (rule fidelity_<study>; one file per case)."""
 
-from flexstudy.arms import read_yaml
-from flexstudy.fidelity import UNITS, fidelity_frame
+from flexstudy.models.arms import read_yaml
+from flexstudy.response.fidelity import UNITS, fidelity_frame
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.study import gains_from_table
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -1,9 +1,9 @@
 """High-fidelity periodic response of one single-link case: Exudyn ANCF cable model (rule hifi_case, optional)."""
 
 from flexstudy import load_arm
-from flexstudy.hifi import hifi_response
+from flexstudy.models.hifi import hifi_response
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.study import gains_from_table
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -4,7 +4,7 @@ The reference is the high-fidelity ANCF model when its files are inputs (target 
 """
 
 from flexstudy.io import read_metadata, read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.tables import fidelity_summary, to_markdown
+from flexstudy.report.tables import fidelity_summary, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

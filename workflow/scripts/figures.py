@@ -3,7 +3,7 @@
 from functools import lru_cache
 
 from flexstudy.io import read_parquet, setup_logging
-from flexstudy.plots import make_figure, save
+from flexstudy.report.plots import make_figure, save
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

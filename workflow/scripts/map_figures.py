@@ -1,7 +1,7 @@
 """The stability maps of every case of one study and its Omega sweep (rule map_figures_<study>)."""
 
 from flexstudy.io import read_parquet, setup_logging
-from flexstudy.plots import fig_case_stability, fig_omega_sweep, save, unstable_intervals
+from flexstudy.report.plots import fig_case_stability, fig_omega_sweep, save, unstable_intervals
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

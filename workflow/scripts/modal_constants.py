@@ -2,7 +2,7 @@
 
 from flexstudy import load_arm
 from flexstudy.io import setup_logging, write_parquet
-from flexstudy.study import modal_table
+from flexstudy.design.study import modal_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

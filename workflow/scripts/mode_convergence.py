@@ -1,10 +1,10 @@
 """Frequencies, |rho|max and amplitudes for N = 1..4 assumed modes with the N = 1 gains, every
 single-link case of a study (rule mode_convergence_<study>; one file per case)."""
 
-from flexstudy.arms import read_yaml
-from flexstudy.fidelity import mode_convergence_rows
+from flexstudy.models.arms import read_yaml
+from flexstudy.response.fidelity import mode_convergence_rows
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.study import gains_from_table
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -2,10 +2,10 @@
 
 import pandas as pd
 
-from flexstudy.fidelity import fig_mode_convergence
+from flexstudy.response.fidelity import fig_mode_convergence
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.plots import save
-from flexstudy.tables import to_markdown
+from flexstudy.report.plots import save
+from flexstudy.report.tables import to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -5,8 +5,8 @@ import time
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.nonlinear import nonlinear_settings, nonlinear_table
-from flexstudy.study import gains_from_table
+from flexstudy.response.nonlinear import nonlinear_settings, nonlinear_table
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

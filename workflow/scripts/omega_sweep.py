@@ -4,8 +4,8 @@ import numpy as np
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.maps import omega_sweep
-from flexstudy.study import gains_from_table
+from flexstudy.design.maps import omega_sweep
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -5,7 +5,7 @@ homogeneous loop where a case configures one.  One Parquet file per stage and ca
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.study import floquet_table, gains_from_table, inverse_table, periodic_table, transient_table
+from flexstudy.design.study import floquet_table, gains_from_table, inverse_table, periodic_table, transient_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -4,8 +4,8 @@ import pandas as pd
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.robustness import robustness_case
-from flexstudy.study import gains_from_table
+from flexstudy.design.robustness import robustness_case
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

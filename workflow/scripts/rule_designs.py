@@ -6,8 +6,8 @@ import pandas as pd
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.schedule import rule_schedule
-from flexstudy.study import gains_from_table
+from flexstudy.design.schedule import rule_schedule
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -2,8 +2,8 @@
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.schedule import gain_schedule, rule_schedule
-from flexstudy.study import gains_from_table
+from flexstudy.design.schedule import gain_schedule, rule_schedule
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -2,13 +2,13 @@
 values (rule stability_maps_<study>; one file per case).
 
 The configured ranges are widened (5 % margin) where the Taguchi path, the designed gains
-or the paper's gains fall outside them (flexstudy.gain_plane.map_grid).
+or the paper's gains fall outside them (flexstudy.design.gain_plane.map_grid).
 """
 
 from flexstudy import load_arm
-from flexstudy.gain_plane import gain_map
+from flexstudy.design.gain_plane import gain_map
 from flexstudy.io import read_parquet, setup_logging, write_parquet
-from flexstudy.study import gains_from_table
+from flexstudy.design.study import gains_from_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

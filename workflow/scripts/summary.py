@@ -2,7 +2,7 @@
 and its RST (the report's landing page) and HTML (a report entry) renderings."""
 
 from flexstudy.io import read_parquet, setup_logging, write_text
-from flexstudy.summary import summary_rows, to_html, to_markdown, to_rst
+from flexstudy.report.summary import summary_rows, to_html, to_markdown, to_rst
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

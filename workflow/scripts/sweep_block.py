@@ -5,8 +5,8 @@ import time
 from pathlib import Path
 
 from flexstudy.io import setup_logging, write_parquet
-from flexstudy.sweep_compute import NULLABLE, compute_block
-from flexstudy.sweeps import resolve_sweep
+from flexstudy.sweeps.compute import NULLABLE, compute_block
+from flexstudy.sweeps.spec import resolve_sweep
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -15,8 +15,8 @@ sw = resolve_sweep(sm.params.sweep, dict(sm.config["sweeps"][sm.params.sweep]), 
 if sw.engine.get("specialise"):
     # a Floquet kernel specialised for this sweep's closed-loop size: compiled once per machine, faster in
     # every later run; bit-identical results (docs/performance.md)
-    from flexstudy.arms import arm_from_dict
-    from flexstudy.kernels import SPECIALISE_ENV, specialised_sizes
+    from flexstudy.models.arms import arm_from_dict
+    from flexstudy.engine.kernels import SPECIALISE_ENV, specialised_sizes
 
     m = 2 * arm_from_dict(sw.arm_data, sw.arm_file).n
     os.environ[SPECIALISE_ENV] = ",".join(str(k) for k in sorted(specialised_sizes() | {m}))

@@ -1,10 +1,10 @@
 """Sobol' indices of a Saltelli-sampled sweep (rule sweep_sensitivity_<sweep>)."""
 
 from flexstudy.io import setup_logging, write_parquet, write_text
-from flexstudy.plots import save
-from flexstudy.plots.sweeps import fig_sensitivity
-from flexstudy.sweep_results import read_files, sobol_indices
-from flexstudy.sweeps import resolve_sweep, salib_problem
+from flexstudy.report.plots import save
+from flexstudy.report.plots.sweeps import fig_sensitivity
+from flexstudy.sweeps.dataset import read_files, sobol_indices
+from flexstudy.sweeps.spec import resolve_sweep, salib_problem
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

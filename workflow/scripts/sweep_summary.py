@@ -2,10 +2,10 @@
 
 
 from flexstudy.io import setup_logging, write_parquet, write_text
-from flexstudy.plots import save
-from flexstudy.plots.sweeps import fig_sweep_heatmap
-from flexstudy.sweep_results import largest_feasible, read_files, remove_stale, summary_table
-from flexstudy.sweeps import resolve_sweep
+from flexstudy.report.plots import save
+from flexstudy.report.plots.sweeps import fig_sweep_heatmap
+from flexstudy.sweeps.dataset import largest_feasible, read_files, remove_stale, summary_table
+from flexstudy.sweeps.spec import resolve_sweep
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -4,8 +4,8 @@ ours (rule tables_<study>)."""
 from pathlib import Path
 
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.papers.reference import PAPERS
-from flexstudy.tables import build_table, to_html, to_markdown
+from flexstudy.report.papers.reference import PAPERS
+from flexstudy.report.tables import build_table, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

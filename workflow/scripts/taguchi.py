@@ -3,7 +3,7 @@ taguchi_<study>; one log and three Parquet files per case)."""
 
 from flexstudy import load_arm
 from flexstudy.io import setup_logging, write_parquet
-from flexstudy.study import design_gains
+from flexstudy.design.study import design_gains
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 arm = load_arm(sm.input.arm)

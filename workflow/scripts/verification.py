@@ -2,8 +2,8 @@
 
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.nonlinear import verification_rows, verification_table
-from flexstudy.tables import stack_rows, to_markdown
+from flexstudy.response.nonlinear import verification_rows, verification_table
+from flexstudy.report.tables import stack_rows, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -8,8 +8,8 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..modes import ModalConstants
-from ..motion import HarmonicLaw
+from .modes import ModalConstants
+from .motion import HarmonicLaw
 
 __all__ = ["ArmModel"]
 
@@ -192,7 +192,7 @@ class ArmModel:
         :math:`M_{ee}` the elastic block of :math:`M(q)`, :math:`K_{ee} = \\partial b_e/\\partial q_e`
         the Hessian of the potential (central differences of :meth:`bias`, exact for the models'
         potentials, which are at most quadratic in :math:`q_e`).  With gravity it includes the
-        second-order gravity terms; :mod:`flexstudy.fe_beam`, the reference, has none.
+        second-order gravity terms; :mod:`flexstudy.models.fe_beam`, the reference, has none.
 
         Parameters
         ----------

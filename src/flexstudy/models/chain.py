@@ -4,7 +4,7 @@ The equations of motion are derived symbolically by :mod:`flexstudy.models.symbo
 (SymPy; exact floating-frame kinematics, Kane's method) and compiled to
 vectorized numpy; this module reads the chain description, computes the numeric
 parameters (modal integrals by Gauss quadrature of the mode shapes, as
-:mod:`flexstudy.modes`) and serves the :class:`~flexstudy.models.base.ArmModel`
+:mod:`flexstudy.models.modes`) and serves the :class:`~flexstudy.models.base.ArmModel`
 interface, so that every study runs on a chain unchanged.
 
 Coordinates: the joint coordinates in chain order (rad for a revolute joint, m
@@ -20,8 +20,8 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..modes import ModalConstants, TipLoad, clamped_free_sigma, modal_constants
-from ..motion import HarmonicLaw
+from .modes import ModalConstants, TipLoad, clamped_free_sigma, modal_constants
+from .motion import HarmonicLaw
 from .base import ArmModel
 from .symbolic import BodyStructure, LinkStructure, compile_chain, parameter_names
 
@@ -88,7 +88,7 @@ def outboard_load(chain: list, index: int, configuration) -> TipLoad:
     -------
     TipLoad
         Mass (kg), first moment along the tip's axis (kg m) and inertia about the tip (kg m^2);
-        the first moment normal to the axis is dropped (see :class:`~flexstudy.modes.TipLoad`).
+        the first moment normal to the axis is dropped (see :class:`~flexstudy.models.modes.TipLoad`).
     """
     total = {"m": 0.0, "s": np.zeros(2), "J": 0.0}
 
@@ -233,7 +233,7 @@ class ChainArm(ArmModel):
             a zero prismatic direction, ``beta_l`` not matching ``modes.count``, repeated
             ``beta_l``, a modal mass matrix that is not positive definite, ``beta_l`` off the
             roots of cos(b) cosh(b) = -1 when ``modes.check_roots`` is true
-            (:func:`flexstudy.modes.modal_constants`).
+            (:func:`flexstudy.models.modes.modal_constants`).
         """
         _check_chain(data, source)
         chain = data["chain"]

@@ -32,7 +32,7 @@ velocity field; for a flexible body (:math:`\\mu = \\rho A`)
     I_s = \\mu\\big(r^2l + rl^2 + \\tfrac{l^3}{3} + q_e^Tmq_e\\big),
 
 so :math:`M(q) = \\sum_b\\Phi_b^TG_b\\Phi_b` is positive definite at any deflection, and
-the modal constants of :mod:`flexstudy.modes` (:math:`X_i(l), X_i'(l), C_i, D_i, m_{ij},
+the modal constants of :mod:`flexstudy.models.modes` (:math:`X_i(l), X_i'(l), C_i, D_i, m_{ij},
 k^*_{ij}`) are all the model needs.  The equations :math:`M(q)\\ddot q + b(q,\\dot q) = Q`
 come by Kane's method (equivalent to Lagrange's equations):
 :math:`b = \\sum_b\\Phi_b^Tf_b + \\alpha\\dot q + EIk^*q_e`, with :math:`f_b` the body's

@@ -1,0 +1,636 @@
+"""The analyses of a sweep's points: fastest decay, the nearest design on the target set, fixed gains; efforts.
+
+Every result depends on its point only (its arm, :math:`\\Omega`, target and the sweep's
+settings), never on the other points of its block: the points of a block at one
+:math:`\\Omega` are evaluated in common batched engine calls (:class:`flexstudy.design.robustness.SampledArmsSystem`),
+and the engine treats every batch entry on its own (its steps, its arithmetic).
+The tests compare blocks of different sizes bit for bit.
+
+**design** (the selection rule).  The target :math:`|\\rho|_{\\max}(k) = \\rho_d` is one
+equation in the G gains, so it holds on a (G-1)-dimensional set.  The design of a point is
+the gain set of that set *nearest in* :math:`\\ln k` *to the sweep's reference gains*
+:math:`k_{\\mathrm{ref}}`:
+
+.. math::
+    x^* = \\arg\\min_x \\tfrac12\\|x - x_{\\mathrm{ref}}\\|^2\\quad\\text{s.t.}\\quad
+    f(x) = \\ln|\\rho|_{\\max}(e^x) - \\ln\\rho_d = 0,\\qquad x = \\ln k,
+
+unit-free (a relative change of each gain costs the same) and a function of the point
+alone.  It is found from :math:`x_0 = x_{\\mathrm{ref}}` by linearized projections: with
+:math:`f, g = \\nabla f` at :math:`x_j` (forward differences, one batched call),
+
+.. math::
+    y = x_{\\mathrm{ref}} - \\frac{f + g^T(x_{\\mathrm{ref}} - x_j)}{\\|g\\|^2}\\,g,
+
+the point of the linearized target set nearest to :math:`x_{\\mathrm{ref}}` (the first step
+is the minimum-norm Newton step), clipped to the gain box; the step :math:`x_j \\to
+x_j + \\alpha(y - x_j)` is accepted when it lowers the exact penalty
+:math:`\\tfrac12\\|x - x_{\\mathrm{ref}}\\|^2 + \\mu|f|` (:math:`\\mu` above the multiplier
+estimate :math:`\\|y - x_{\\mathrm{ref}}\\|/\\|g\\|`), else :math:`\\alpha` is halved.  A point is
+**converged** when :math:`|\\,|\\rho|_{\\max} - \\rho_d| \\le` ``tol`` and the last accepted step
+is below ``xtol`` (a stationary point of the projection).  Otherwise it is kept with
+``converged = false`` and the reason (target below the fastest decay of the box, the
+nearest point on the box bound, iteration limit, line search).
+
+**fastest**: the smallest :math:`|\\rho|_{\\max}` in the gain box (:mod:`flexstudy.design.fastest`'s
+compass search on :math:`\\ln|\\rho|_{\\max}` in :math:`\\ln k`, from the reference gains, the
+design's gains when designed, and the best points of a fixed scrambled Sobol' set of the box).
+
+**evaluate**: :math:`|\\rho|_{\\max}` and :math:`\\sigma` of fixed gains.
+
+**efforts** (designed and evaluated points that are stable): the periodic response
+(:func:`flexstudy.response.periodic.periodic_response`) and its actuator forces
+(:func:`flexstudy.response.inverse.inverse_dynamics`): peak :math:`|\\tau_j|`, peak
+:math:`|\\tau_j - \\tau_j^R|`, peak tip deflection :math:`|w_E|`, peak tip position error, with
+the response's periodicity residual.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError, FlexStudyError
+from ..engine.floquet import solve_floquet
+from ..engine.armbatch import SampledArmsSystem
+from .spec import (ANALYSES, Sweep, arm_data_at, code_fingerprint, point_key, point_omega, point_target,
+                     sweep_points)
+from ..design.targets import decay_rate, resolve_target
+
+__all__ = ["NULLABLE", "nearest_design", "compute_points", "compute_block", "DESIGN_DEFAULTS", "FASTEST_DEFAULTS", "EFFORT_DEFAULTS",
+           "ENGINE_DEFAULTS", "read_store", "write_store"]
+
+log = logging.getLogger(__name__)
+
+DESIGN_DEFAULTS = {"tol": 1e-6, "xtol": 1e-6, "max_iter": 60}
+FASTEST_DEFAULTS = {"candidates": 16, "starts": 2, "maxiter": 60, "xtol": 1e-2, "seed": 0}
+EFFORT_DEFAULTS = {"points": 201, "substeps": 8}
+#: requested accuracy of |rho|max (the engine's tol) for every sweep evaluation
+ENGINE_DEFAULTS = {"tol": 1e-9}
+_FD = 1e-6
+#: columns that may hold nulls (not applicable to the row's analysis, or no target / no periodic response)
+NULLABLE = ("rho_d", "decay_rate_d", "distance_ln", "rho_min", "decay_rate_min", "peak_tip_deflection",
+            "peak_tip_error", "periodicity_residual", *[f"peak_force{j}" for j in range(1, 9)],
+            *[f"peak_force_error{j}" for j in range(1, 9)])
+#: the fastest-decay search treats |rho|max below _RESOLUTION x the engine's tol as equal (not resolved)
+_RESOLUTION = 100.0
+
+
+def _fast_path(sw: Sweep) -> bool:
+    """Whether a point's arm is the nominal arm with ``parameters`` replaced (:func:`flexstudy.design.robustness.sampled_arm`):
+    a fixed-kind arm with clamped-free modes whose axes are all ``parameters.<name>``.  That arm equals the one
+    :func:`flexstudy.models.arms.arm_from_dict` builds from the point's file content (tested); the schema's domain was
+    checked at the axes' extremes."""
+    d = sw.arm_data
+    return (d.get("model") != "chain" and (d.get("modes") or {}).get("shape", "clamped_free") == "clamped_free"
+            and all(a.path[:1] == ["parameters"] and len(a.path) == 2 for a in sw.axes if a.role == "parameter"))
+
+
+def _arm_index(sw: Sweep, row: dict, arms: list, cache: dict, nominal) -> int:
+    """Index in ``arms`` of the point's arm (built once per distinct parameter values)."""
+    from ..models.arms import arm_from_dict
+    from ..engine.armbatch import sampled_arm
+
+    key = repr([float(row[a.column]) for a in sw.axes if a.role == "parameter"])
+    if key not in cache:
+        if _fast_path(sw):
+            arm = sampled_arm(nominal, {a.path[1]: float(row[a.column]) for a in sw.axes if a.role == "parameter"})
+        else:
+            arm = arm_from_dict(arm_data_at(sw, row), f"{sw.arm_file} (sweep {sw.name}, point {row['point_id']})")
+        arms.append(arm)
+        cache[key] = len(arms) - 1
+    return cache[key]
+
+
+class _Engine:
+    """|rho|max of (arm, gains) pairs at one Omega, one batched engine call per request.
+
+    The engine's scaling is that of the sweep's nominal arm (its file unchanged) at this Omega with
+    ``gains0``, the same for every block: a point's result does not depend on its block.
+    """
+
+    def __init__(self, arms, omega, names, tol, nominal, gains0):
+        from ..engine.floquet import balance_of
+        from ..engine.linsys import closed_loop
+
+        self.arms, self.omega, self.names, self.tol = arms, float(omega), list(names), float(tol)
+        self.calls = 0
+        self.balance = balance_of(closed_loop(nominal, self.omega, {g: [float(gains0[g])] for g in self.names}))
+
+    def __call__(self, idx, X):
+        """``idx`` (B,) arm indices, ``X`` (B, G) ln-gains -> rho_max, liouville residual, steps (B,)."""
+        idx = np.asarray(idx)
+        if idx.size == 0:
+            return np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
+        gains = {g: np.exp(X[:, i]) for i, g in enumerate(self.names)}
+        kp, kd = self.arms[0].gain_matrices(gains)
+        sys = SampledArmsSystem(self.arms, self.omega, idx, kp, kd, balance=self.balance)
+        num = self.arms[0].numerics
+        r = solve_floquet(sys, tol=self.tol, method=num["method"], theta=num["stiffness_theta"],
+                          min_steps=num["min_steps"],
+                          context=f"sweep arm '{self.arms[0].name}' at Omega = {self.omega:.6g} rad/s")
+        self.calls += 1
+        return (np.asarray(r.rho_max, dtype=float), np.asarray(r.liouville_residual, dtype=float),
+                np.asarray(r.steps_used, dtype=int))
+
+
+def reference_gains(sw: Sweep) -> dict:
+    """The sweep's reference gain set: the design's reference, else the fastest search's, else the evaluated
+    gains, else the geometric centre of the first gain box."""
+    an = sw.analyses
+    for key, sub in (("design", "reference"), ("fastest", "reference"), ("evaluate", "gains")):
+        if key in an and sub in an[key]:
+            return dict(an[key][sub])
+    box = next(a["box"] for a in an.values() if "box" in a)
+    return {g: math.sqrt(lo * hi) for g, (lo, hi) in box.items()}
+
+
+def _probe(engine, idx, X, ln_rho_d):
+    """f = ln|rho|max - ln rho_d and its forward-difference gradient in ln k at each row of X."""
+    p, g = X.shape
+    XX = np.repeat(X[:, None, :], g + 1, axis=1)
+    XX[:, 1:, :] += _FD * np.eye(g)[None]
+    rho, liou, steps = engine(np.repeat(idx, g + 1), XX.reshape(-1, g))
+    rho, liou, steps = rho.reshape(p, g + 1), liou.reshape(p, g + 1), steps.reshape(p, g + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.log(rho) - ln_rho_d[:, None]
+    return f[:, 0], (f[:, 1:] - f[:, :1]) / _FD, rho[:, 0], liou[:, 0], steps[:, 0]
+
+
+def _design(engine, idx, rho_d, spec, rho_min=None):
+    """The design rule (module docstring) for the points ``idx`` (one arm each), vectorized over points."""
+    names = engine.names
+    s = {**DESIGN_DEFAULTS, **spec}
+    tol, xtol, max_iter = float(s["tol"]), float(s["xtol"]), int(s["max_iter"])
+    lo = np.log([float(spec["box"][g][0]) for g in names])
+    hi = np.log([float(spec["box"][g][1]) for g in names])
+    xref = np.log([float(spec["reference"][g]) for g in names])
+    p = len(idx)
+    ln_rho_d = np.log(rho_d)
+    X = np.tile(xref, (p, 1))
+    F, G, R, L, S = _probe(engine, idx, X, ln_rho_d)
+    evals = np.full(p, G.shape[1] + 1)
+    mu = np.ones(p)
+    alpha = np.ones(p)
+    last = np.full(p, np.inf)
+    it = np.zeros(p, dtype=int)
+    status = np.array([""] * p, dtype=object)
+    done = np.zeros(p, dtype=bool)
+    # points the engine calls unstable beyond measure (rho not finite) stop at once
+    bad = ~np.isfinite(F) | ~np.all(np.isfinite(G), axis=1)
+    status[bad], done[bad] = "the engine gave no finite |rho|max at the reference gains", True
+    while not done.all():
+        act = np.where(~done)[0]
+        it[act] += 1
+        g = G[act]
+        gg = np.einsum("ij,ij->i", g, g)
+        d = xref - X[act]
+        num = F[act] + np.einsum("ij,ij->i", g, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Y = xref - (num / gg)[:, None] * g
+        Y = np.clip(Y, lo, hi)
+        lam = np.linalg.norm(Y - xref, axis=1) / np.sqrt(gg)
+        mu[act] = np.maximum(mu[act], 2.0 * lam + 1e-3)
+        T = X[act] + alpha[act, None] * (Y - X[act])
+        Ft, Gt, Rt, Lt, St = _probe(engine, idx[act], T, ln_rho_d[act])
+        evals[act] += g.shape[1] + 1
+        phi0 = 0.5 * np.sum((X[act] - xref) ** 2, axis=1) + mu[act] * np.abs(F[act])
+        phi1 = 0.5 * np.sum((T - xref) ** 2, axis=1) + mu[act] * np.abs(Ft)
+        stepn = np.linalg.norm(T - X[act], axis=1)
+        ok = np.isfinite(Ft) & np.all(np.isfinite(Gt), axis=1) & ((phi1 < phi0) | (stepn <= xtol))
+        for k, a in enumerate(act):
+            if ok[k]:
+                X[a], F[a], G[a], R[a], L[a], S[a] = T[k], Ft[k], Gt[k], Rt[k], Lt[k], St[k]
+                last[a], alpha[a] = stepn[k], 1.0
+                if abs(R[a] - rho_d[a]) <= tol and last[a] <= xtol:
+                    done[a] = True
+                    continue
+            else:
+                alpha[a] *= 0.5
+                if alpha[a] < 2.0 ** -12:
+                    status[a], done[a] = "line search failed", True
+                    continue
+            if it[a] >= max_iter and not done[a]:
+                status[a], done[a] = f"iteration limit ({max_iter}) reached", True
+    conv = np.abs(R - rho_d) <= tol
+    conv &= last <= xtol
+    on_bound = np.any((X <= lo + 1e-12) | (X >= hi - 1e-12), axis=1)
+    reasons = []
+    for a in range(p):
+        if conv[a]:
+            reasons.append("")
+            continue
+        why = []
+        if rho_min is not None and np.isfinite(rho_min[a]) and rho_min[a] > rho_d[a]:
+            why.append(f"rho_d = {rho_d[a]:.6g} is below the fastest decay of the box (rho_min = {rho_min[a]:.6g})")
+        elif on_bound[a] and abs(R[a] - rho_d[a]) > tol:
+            why.append("the nearest gains on the target set lie outside the gain box")
+        if status[a]:
+            why.append(status[a])
+        if abs(R[a] - rho_d[a]) <= tol and not why:
+            why.append("on the target set but not stationary")
+        reasons.append("; ".join(why) or f"|rho|max = {R[a]:.8g} misses rho_d = {rho_d[a]:.6g}")
+    return {"X": X, "rho": R, "liou": L, "steps": S, "converged": conv, "reason": reasons, "iterations": it,
+            "evaluations": evals, "distance": np.linalg.norm(X - xref, axis=1), "on_bound": on_bound}
+
+
+def _design_scale(engine, idx, rho_d, spec, grid_points: int = 17, max_iter: int = 40):
+    r"""The ``scale`` rule: :math:`k = \lambda k_{\mathrm{ref}}` with the :math:`\lambda` nearest to 1 (in
+    :math:`|\ln\lambda|`) where :math:`|\rho|_{\max} = \rho_d`, inside the box.  A grid of
+    ``grid_points`` values of :math:`\ln\lambda` over the box brackets the roots; the bracket nearest to
+    :math:`\lambda = 1` is refined by the Illinois (modified regula falsi) method."""
+    names = engine.names
+    tol = float(spec.get("tol", DESIGN_DEFAULTS["tol"]))
+    lo = np.log([float(spec["box"][g][0]) for g in names])
+    hi = np.log([float(spec["box"][g][1]) for g in names])
+    xref = np.log([float(spec["reference"][g]) for g in names])
+    s_lo, s_hi = float(np.max(lo - xref)), float(np.min(hi - xref))
+    p = len(idx)
+    ln_rho_d = np.log(rho_d)
+    S = np.unique(np.concatenate([np.linspace(s_lo, s_hi, grid_points), [0.0]]))
+    m = S.size
+    rho, liou, steps = engine(np.repeat(idx, m), (xref[None, None, :] + S[None, :, None]).repeat(p, 0).reshape(-1, len(names)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        F = (np.log(rho) - np.repeat(ln_rho_d, m)).reshape(p, m)
+    F = np.where(np.isfinite(F), F, 50.0)  # not finite: far above the target
+    evals = np.full(p, m)
+    a = np.full(p, np.nan)
+    b = np.full(p, np.nan)
+    fa, fb = np.full(p, np.nan), np.full(p, np.nan)
+    for i in range(p):
+        ch = np.where(np.sign(F[i, :-1]) * np.sign(F[i, 1:]) <= 0)[0]
+        if ch.size:
+            j = ch[np.argmin(np.minimum(np.abs(S[ch]), np.abs(S[ch + 1])))]
+            a[i], b[i], fa[i], fb[i] = S[j], S[j + 1], F[i, j], F[i, j + 1]
+    ok = np.isfinite(a)
+    x = np.where(ok, 0.5 * (a + b), 0.0)
+    R = np.full(p, np.nan)
+    L = np.full(p, np.nan)
+    St = np.zeros(p, dtype=int)
+    it = np.zeros(p, dtype=int)
+    done = ~ok
+    side = np.zeros(p, dtype=int)
+    while not done.all():
+        act = np.where(~done)[0]
+        it[act] += 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = (a[act] * fb[act] - b[act] * fa[act]) / (fb[act] - fa[act])
+        c = np.where(np.isfinite(c) & (c > np.minimum(a[act], b[act])) & (c < np.maximum(a[act], b[act])), c,
+                     0.5 * (a[act] + b[act]))
+        r, li, st = engine(idx[act], xref[None, :] + c[:, None])
+        evals[act] += 1
+        with np.errstate(divide="ignore"):
+            fc = np.log(r) - ln_rho_d[act]
+        fc = np.where(np.isfinite(fc), fc, 50.0)
+        x[act], R[act], L[act], St[act] = c, r, li, st
+        for k, i in enumerate(act):
+            if abs(r[k] - rho_d[i]) <= 0.1 * tol or abs(b[i] - a[i]) < 1e-13 or it[i] >= max_iter:
+                done[i] = True
+                continue
+            if np.sign(fc[k]) == np.sign(fb[i]):
+                b[i], fb[i] = c[k], fc[k]
+                if side[i] == -1:
+                    fa[i] *= 0.5
+                side[i] = -1
+            else:
+                a[i], fa[i] = c[k], fc[k]
+                if side[i] == 1:
+                    fb[i] *= 0.5
+                side[i] = 1
+    X = xref[None, :] + x[:, None]
+    conv = ok & (np.abs(R - rho_d) <= tol)
+    reasons = []
+    for i in range(p):
+        if conv[i]:
+            reasons.append("")
+        elif not ok[i]:
+            reasons.append(f"|rho|max = rho_d on no scaled reference gain set inside the box (|rho|max from "
+                           f"{np.exp(F[i].min()) * rho_d[i]:.6g} to {np.exp(F[i].max()) * rho_d[i]:.6g})")
+        else:
+            reasons.append(f"iteration limit ({max_iter}) reached at |rho|max = {R[i]:.8g}")
+    return {"X": X, "rho": np.where(ok, R, np.exp(F[:, np.argmin(np.abs(S))]) * rho_d), "liou": np.nan_to_num(L),
+            "steps": St, "converged": conv, "reason": reasons, "iterations": it, "evaluations": evals,
+            "distance": np.linalg.norm(X - xref, axis=1), "on_bound": np.zeros(p, dtype=bool)}
+
+
+def nearest_design(arm, omega: float, rho_d: float, spec: dict, tol: float | None = None) -> dict:
+    """The design rule of a sweep (module docstring) for one arm at one Omega, e.g. for a gain schedule.
+
+    Parameters
+    ----------
+    arm : ArmModel
+    omega : float
+        rad/s.
+    rho_d : float
+        Target in (0, 1).
+    spec : dict
+        ``reference`` and ``box`` gain sets, optional ``rule`` (``nearest``, default, or ``scale``), ``tol``,
+        ``xtol``, ``max_iter``.
+    tol : float, optional
+        Engine accuracy of |rho|max (default :data:`ENGINE_DEFAULTS`).
+
+    Returns
+    -------
+    dict
+        ``gains``, ``rho_max``, ``converged``, ``reason``, ``distance_ln``, ``iterations``, ``evaluations``,
+        ``steps``, ``liouville_residual``.
+    """
+    names = list(arm.gain_names)
+    eng = _Engine([arm], omega, names, float(tol or ENGINE_DEFAULTS["tol"]), arm, spec["reference"])
+    rule = _design if spec.get("rule", "nearest") == "nearest" else _design_scale
+    r = rule(eng, np.zeros(1, dtype=int), np.array([float(rho_d)]), spec)
+    return {"gains": {g: float(v) for g, v in zip(names, np.exp(r["X"][0]))}, "rho_max": float(r["rho"][0]),
+            "converged": bool(r["converged"][0]), "reason": r["reason"][0], "distance_ln": float(r["distance"][0]),
+            "iterations": int(r["iterations"][0]), "evaluations": int(r["evaluations"][0]),
+            "steps": int(r["steps"][0]), "liouville_residual": float(r["liou"][0])}
+
+
+def _fastest(engine, idx, spec, extra_starts=None):
+    """Compass search for the smallest |rho|max in the box, every (point, start) pair in one batch per iteration."""
+    from scipy.stats import qmc
+
+    names = engine.names
+    s = {**FASTEST_DEFAULTS, **spec}
+    g = len(names)
+    lo = np.log([float(spec["box"][n][0]) for n in names])
+    hi = np.log([float(spec["box"][n][1]) for n in names])
+    p = len(idx)
+    fixed = []
+    if "reference" in spec:
+        fixed.append(np.clip(np.log([float(spec["reference"][n]) for n in names]), lo, hi))
+    cand = int(s["candidates"])
+    sob = lo + qmc.Sobol(d=g, scramble=True, seed=int(s["seed"])).random(cand) * (hi - lo) if cand else np.zeros((0, g))
+    base = np.vstack(fixed + [sob]) if (fixed or cand) else np.zeros((0, g))
+    starts = [base[None].repeat(p, 0)]
+    if extra_starts is not None:
+        starts.insert(0, np.clip(extra_starts, lo, hi)[:, None, :])
+    S0 = np.concatenate(starts, axis=1)  # (p, s0, g)
+    s0 = S0.shape[1]
+    if s0 == 0:
+        raise ConfigError("analyses.fastest: no start point (give `reference` or `candidates` > 0)")
+    rho0, _, _ = engine(np.repeat(idx, s0), S0.reshape(-1, g))
+    floor = _RESOLUTION * engine.tol  # |rho|max below this is not resolved: the objective is flat there
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f0 = np.log(np.maximum(rho0, floor)).reshape(p, s0)
+    f0 = np.where(np.isfinite(f0), f0, np.inf)
+    nst = min(int(s["starts"]), s0)
+    order = np.argsort(f0, axis=1, kind="stable")[:, :nst]
+    X = np.take_along_axis(S0, order[:, :, None], axis=1).reshape(p * nst, g)
+    F = np.take_along_axis(f0, order, axis=1).reshape(p * nst)
+    owner = np.repeat(np.arange(p), nst)
+    h = np.full(p * nst, 0.125 * max(float(np.max(hi - lo)), 1e-3))
+    eye = np.vstack([np.eye(g), -np.eye(g)])
+    evals = np.full(p, s0)
+    it = 0
+    rows_it = np.zeros(p * nst, dtype=int)  # iterations of each (point, start): its own, not the batch's
+    xtol = float(s["xtol"])
+    while it < int(s["maxiter"]) and np.any(h >= xtol):
+        it += 1
+        act = np.where(h >= xtol)[0]
+        rows_it[act] += 1
+        polls = np.clip(X[act, None, :] + h[act, None, None] * eye[None], lo, hi)
+        rp, _, _ = engine(np.repeat(idx[owner[act]], 2 * g), polls.reshape(-1, g))
+        np.add.at(evals, owner[act], 2 * g)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fp = np.log(np.maximum(rp, floor)).reshape(len(act), 2 * g)
+        fp = np.where(np.isfinite(fp), fp, np.inf)
+        best = np.argmin(fp, axis=1)
+        fb = fp[np.arange(len(act)), best]
+        better = fb < F[act] - 1e-12
+        X[act[better]] = polls[np.where(better)[0], best[better]]
+        F[act[better]] = fb[better]
+        h[act[~better]] *= 0.5
+    Fm = F.reshape(p, nst)
+    bi = np.argmin(Fm, axis=1)
+    Xb = X.reshape(p, nst, g)[np.arange(p), bi]
+    rho, liou, steps = engine(idx, Xb)
+    at_bound = [",".join(n for i, n in enumerate(names) if Xb[a, i] <= lo[i] + 1e-12 or Xb[a, i] >= hi[i] - 1e-12)
+                for a in range(p)]
+    note = [f"|rho|max below the engine's resolution ({floor:.0e}): rho_min and decay_rate_min are upper bounds"
+            if r < floor else "" for r in rho]
+    return {"X": Xb, "rho": rho, "liou": liou, "steps": steps, "at_bound": at_bound, "evaluations": evals + 1,
+            "iterations": rows_it.reshape(p, nst).max(axis=1), "note": note}
+
+
+def _efforts(arm, omega, gains, spec):
+    """Peaks of the periodic response's actuator forces, force errors and tip motion (dict), or a reason."""
+    from ..response.inverse import inverse_dynamics
+    from ..response.periodic import periodic_response
+
+    s = {**EFFORT_DEFAULTS, **spec}
+    try:
+        resp = periodic_response(arm, omega, {k: float(v) for k, v in gains.items()}, points=int(s["points"]),
+                                 substeps=int(s["substeps"]))
+    except FlexStudyError as exc:
+        return None, str(exc).split(": ")[-1][:200]
+    inv = inverse_dynamics(arm, omega, resp)
+    out = {}
+    for j in range(arm.n_actuated):
+        out[f"peak_force{j + 1}"] = float(np.max(np.abs(inv[f"tau{j + 1}"])))
+        out[f"peak_force_error{j + 1}"] = float(np.max(np.abs(inv[f"tau{j + 1}"] - inv[f"tau{j + 1}_rigid"])))
+    out["peak_tip_deflection"] = float(np.max(np.abs(inv["w_E"])))
+    out["peak_tip_error"] = float(np.max(inv["d_e"]))
+    out["periodicity_residual"] = float(resp.periodicity_residual)
+    return out, ""
+
+
+def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | None = None) -> dict:
+    """Results of every analysis of the sweep at ``points`` (rows of :func:`flexstudy.sweeps.spec.sweep_points`).
+
+    Returns
+    -------
+    dict
+        ``{analysis: DataFrame}``, one row per point (columns: see the data contract in docs/sweeps.md).
+    """
+    logger = logger or log
+    out = {an: [] for an in sw.analyses}
+    rows = points.to_dict("records")
+    for r in rows:
+        r["_omega"] = point_omega(sw, r)
+    by_omega = {}
+    for r in rows:
+        by_omega.setdefault(r["_omega"], []).append(r)
+    eng_tol = float({**ENGINE_DEFAULTS, **sw.engine}["tol"])
+    from ..models.arms import arm_from_dict
+
+    nominal = arm_from_dict(sw.arm_data, sw.arm_file)
+    gains0 = reference_gains(sw)
+    for omega in sorted(by_omega):
+        grp = by_omega[omega]
+        arms, cache = [], {}
+        idx = np.asarray([_arm_index(sw, r, arms, cache, nominal) for r in grp])
+        names = list(arms[0].gain_names)
+        eng = _Engine(arms, omega, names, eng_tol, nominal, gains0)
+        targets = [point_target(sw, r) for r in grp]
+        rho_d = np.array([resolve_target(t, omega, f"sweeps.{sw.name}.target")[0] if t else np.nan for t in targets])
+        base = []
+        for r, rd in zip(grp, rho_d):
+            b = {"point_id": r["point_id"], "sample_index": int(r["sample_index"])}
+            b.update({c: float(r[c]) for c in sw.columns})
+            b.update(omega=float(omega), omega_over_pi=float(omega / math.pi),
+                     rho_d=float(rd), decay_rate_d=float(decay_rate(rd, omega)) if np.isfinite(rd) else np.nan)
+            base.append(b)
+        des = fast = None
+        if "design" in sw.analyses:
+            rule = sw.analyses["design"].get("rule", "nearest")
+            des = (_design if rule == "nearest" else _design_scale)(eng, idx, rho_d, sw.analyses["design"])
+        if "fastest" in sw.analyses:
+            fast = _fastest(eng, idx, sw.analyses["fastest"], extra_starts=None if des is None else des["X"])
+            if des is not None:  # the reason of an unmet target uses rho_min
+                for a in range(len(grp)):
+                    if not des["converged"][a] and fast["rho"][a] > rho_d[a]:
+                        des["reason"][a] = (f"rho_d = {rho_d[a]:.6g} is below the fastest decay of the box "
+                                            f"(rho_min = {fast['rho'][a]:.6g})")
+        for an in sw.analyses:
+            for a, r in enumerate(grp):
+                row = dict(base[a])
+                if an == "design":
+                    res, gains = des, dict(zip(names, np.exp(des["X"][a])))
+                    row.update(gains)
+                    row.update(rho_max=float(res["rho"][a]), converged=bool(res["converged"][a]),
+                               reason=res["reason"][a], iterations=int(res["iterations"][a]),
+                               evaluations=int(res["evaluations"][a]), steps=int(res["steps"][a]),
+                               liouville_residual=float(res["liou"][a]), distance_ln=float(res["distance"][a]),
+                               at_bound="")
+                elif an == "fastest":
+                    res, gains = fast, dict(zip(names, np.exp(fast["X"][a])))
+                    row.update(gains)
+                    row.update(rho_max=float(res["rho"][a]), converged=True, reason=res["note"][a],
+                               iterations=int(res["iterations"][a]), evaluations=int(res["evaluations"][a]),
+                               steps=int(res["steps"][a]), liouville_residual=float(res["liou"][a]),
+                               distance_ln=np.nan, at_bound=res["at_bound"][a])
+                else:
+                    gains = {g: float(sw.analyses["evaluate"]["gains"][g]) for g in names}
+                    row.update(gains)
+                    row["_eval"] = True
+                row["_arm"] = arms[idx[a]]
+                row["_gains"] = gains
+                out[an].append(row)
+        if "evaluate" in sw.analyses:
+            ev = out["evaluate"][-len(grp):]
+            X = np.log([[r["_gains"][g] for g in names] for r in ev])
+            rho, liou, steps = eng(idx, X)
+            for k, r in enumerate(ev):
+                stable = bool(rho[k] < 1.0)
+                r.update(rho_max=float(rho[k]), converged=stable,
+                         reason="" if stable else f"unstable: |rho|max = {rho[k]:.6g} >= 1",
+                         iterations=0, evaluations=1, steps=int(steps[k]), liouville_residual=float(liou[k]),
+                         distance_ln=np.nan, at_bound="")
+                del r["_eval"]
+        rmin = None if fast is None else fast["rho"]
+        for an in sw.analyses:
+            for a, r in enumerate(out[an][-len(grp):]):
+                r["decay_rate"] = float(decay_rate(r["rho_max"], omega))
+                r["rho_min"] = float(rmin[a]) if rmin is not None else np.nan
+                r["decay_rate_min"] = float(decay_rate(rmin[a], omega)) if rmin is not None else np.nan
+        logger.info("Omega/pi = %.6g: %d points, %d engine calls", omega / math.pi, len(grp), eng.calls)
+    eff = sw.efforts
+    n_act = None
+    for an, rows_an in out.items():
+        for r in rows_an:
+            arm, gains = r.pop("_arm"), r.pop("_gains")
+            n_act = arm.n_actuated
+            want = an in ("design", "evaluate") and r["converged"] and eff.get("enabled", True)
+            vals, why = (_efforts(arm, r["omega"], gains, eff) if want else (None, ""))
+            for j in range(arm.n_actuated):
+                r[f"peak_force{j + 1}"] = np.nan
+                r[f"peak_force_error{j + 1}"] = np.nan
+            r.update(peak_tip_deflection=np.nan, peak_tip_error=np.nan, periodicity_residual=np.nan)
+            if vals:
+                r.update(vals)
+            elif why:
+                r["reason"] = (r["reason"] + "; " if r["reason"] else "") + f"no periodic response: {why}"
+    return {an: pd.DataFrame(rows_an) for an, rows_an in out.items()}
+
+
+# -- the point store: results by point key, so that a block whose tile grew computes its new points only
+
+
+def read_store(store: Path, keys) -> pd.DataFrame | None:
+    """Rows of ``store`` (a folder of Parquet files with a ``point_key`` column) whose key is in ``keys``."""
+    import pyarrow.parquet as pq
+
+    store = Path(store)
+    if not store.is_dir():
+        return None
+    keys = set(keys)
+    parts = []
+    for f in sorted(store.glob("*.parquet")):
+        try:
+            have = pq.read_table(f, columns=["point_key"]).column(0).to_pylist()
+        except Exception:  # a damaged store file is ignored (its points are computed again)
+            continue
+        if keys & set(have):
+            t = pq.read_table(f).to_pandas()
+            parts.append(t[t["point_key"].isin(keys)])
+    if not parts:
+        return None
+    df = pd.concat(parts, ignore_index=True)
+    return df.drop_duplicates(["analysis", "point_key"], keep="first")
+
+
+def write_store(store: Path, df: pd.DataFrame) -> None:
+    """Add the rows ``df`` (with ``analysis`` and ``point_key``) to the store, atomically, under a content name."""
+    import hashlib
+
+    from ..io import write_parquet
+
+    if df.empty:
+        return
+    name = hashlib.sha256("\n".join(sorted(df["analysis"] + ":" + df["point_key"])).encode()).hexdigest()[:20]
+    path = Path(store) / f"{name}.parquet"
+    if not path.exists():
+        write_parquet(df.sort_values(["analysis", "point_key"], kind="stable"), path, allow_null=NULLABLE)
+
+
+def _order(df: pd.DataFrame, sw: Sweep) -> pd.DataFrame:
+    return df.sort_values(sw.columns + ["sample_index", "point_id"], kind="stable").reset_index(drop=True)
+
+
+def compute_block(sw: Sweep, point_ids, store: Path | None = None, logger: logging.Logger | None = None) -> dict:
+    """Results of one block: ``{analysis: DataFrame}`` sorted by the axis values, with ``point_key``.
+
+    Points whose key is in ``store`` are taken from it; the others are computed and added to it.
+    """
+    logger = logger or log
+    pts = sweep_points(sw)
+    pts = pts[pts["point_id"].isin(set(point_ids))].copy()
+    if len(pts) != len(set(point_ids)):
+        raise ConfigError(f"sweeps.{sw.name}: {len(set(point_ids)) - len(pts)} point id(s) of the block are not "
+                          "points of the sweep")
+    fp = code_fingerprint()
+    pts["point_key"] = [point_key(sw, r, fp) for r in pts.to_dict("records")]
+    stored = read_store(store, pts["point_key"]) if store is not None else None
+    have = set()
+    if stored is not None:
+        full = stored.groupby("point_key")["analysis"].nunique()
+        have = set(full.index[full == len(sw.analyses)])
+    todo = pts[~pts["point_key"].isin(have)]
+    logger.info("block of %d points: %d from the store, %d to compute", len(pts), len(pts) - len(todo), len(todo))
+    results = {}
+    if len(todo):
+        fresh = compute_points(sw, todo.drop(columns=[c for c in todo.columns if c.startswith("tile_")]), logger)
+        keymap = dict(zip(todo["point_id"], todo["point_key"]))
+        new = []
+        for an, df in fresh.items():
+            df.insert(0, "point_key", df["point_id"].map(keymap))
+            df.insert(0, "analysis", an)
+            new.append(df)
+        new = pd.concat(new, ignore_index=True)
+        if store is not None:
+            write_store(store, new)
+    else:
+        new = None
+    parts = [p for p in (stored[stored["point_key"].isin(have)] if stored is not None else None, new) if p is not None]
+    allrows = pd.concat(parts, ignore_index=True)
+    for an in ANALYSES:
+        if an in sw.analyses:
+            df = allrows[allrows["analysis"] == an].drop(columns=["analysis"])
+            df = df.dropna(axis=1, how="all") if df.empty else df
+            results[an] = _order(df, sw)
+    results["_computed"] = len(todo)
+    return results
