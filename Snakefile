@@ -1,18 +1,11 @@
 # flexstudy: dynamic stability and inverse dynamics of flexible-link manipulators.
 # `snakemake -j2` regenerates every study of config/config.yaml under results/;
 # `snakemake -j2 --configfile my_studies.yaml` runs exactly the studies of my_studies.yaml instead.
-import gc
 import os
 
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
-
-# Everything Snakemake allocated at start-up lives for the whole run: freezing it spares the
-# collector from re-scanning it.  The collector is paused while the rule files are read (they
-# allocate much and free little) and resumed at the end of this file, before the DAG is built.
-gc.freeze()
-gc.disable()
 
 
 # The default studies are read only when no config file names studies: a `configfile:` directive
@@ -50,8 +43,3 @@ rule all:
         rules.summary.output if STUDIES else [],
         sweep_targets(),
 
-
-# what the rule files allocated lives for the whole run as well: frozen too, so the collections of
-# the DAG build and of the run do not scan it again
-gc.freeze()
-gc.enable()

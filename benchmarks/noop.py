@@ -7,14 +7,10 @@ Times, alternating, ``--runs`` each (median and minimum), in one process tree:
 * ``trivial+params``: the same with a ``params:`` entry per job.  With pandas installed, Snakemake's
   params rerun trigger imports pandas to serialise the params (``persistence._serialize_param_pandas``),
   so every workflow with params and pandas pays that import;
-* ``trivial+params+freeze``: the same with ``gc.freeze()`` at the top of its Snakefile, as this
-  workflow's Snakefile has.  The freeze spares the collector the objects of Snakemake's start-up,
-  during the parse and in the collection at interpreter exit, so this is the baseline a workflow
-  with the same choice is to be compared with;
 * ``same shape``: the no-op of a workflow with this workflow's DAG and nothing else, built from the
   dry run of the default config: the same jobs, each a rule with the job's input and output files
-  written out and ``touch`` for a command, ``rule all`` with the same inputs, ``gc.freeze()`` at the
-  top; no config, no params, no Python.  What Snakemake costs for a DAG of this size;
+  written out and ``touch`` for a command, ``rule all`` with the same inputs; no config, no params,
+  no Python.  What Snakemake costs for a DAG of this size;
 * ``flexstudy``: a no-op of the default config (run ``snakemake -j2`` first, so nothing is to be done);
 * ``flexstudy, no profile``: the same no-op with the workflow profile switched off and its three
   settings given on the command line instead (``--workflow-profile none --rerun-incomplete
@@ -24,9 +20,8 @@ Times, alternating, ``--runs`` each (median and minimum), in one process tree:
 Then, in one fresh process that has imported Snakemake's CLI and pandas (as every run has), the
 workflow's own start-up steps, each timed once in the order the Snakefile runs them (median of
 ``--runs`` processes): Snakemake's loading of ``config/config.yaml``, the imports of
-``workflow/rules/common.smk``, ``flexstudy.config``'s checks, and ``snakemake.utils.validate``, both
-with the validations remembered as after a complete run (``flexstudy.validation``).  The
-rest of the difference to the frozen trivial workflow is the parse of the rule files, the rules'
+``workflow/rules/common.smk``, ``flexstudy.config``'s checks, and ``snakemake.utils.validate``.  The
+rest of the difference to the trivial workflow with params is the parse of the rule files, the rules'
 definitions and the DAG.
 
 Usage (from the repository root, after a complete run)::
@@ -65,11 +60,10 @@ rule one:
 """
 
 
-def _trivial(folder: Path, params: bool, freeze: bool = False) -> Path:
+def _trivial(folder: Path, params: bool) -> Path:
     folder.mkdir(parents=True)
     extra = '    params: case=lambda w: {"case": w.i, "omega": 2.0}\n' if params else ""
-    head = "import gc\ngc.freeze()\n" if freeze else ""
-    (folder / "Snakefile").write_text(head + RULES.format(params=extra))
+    (folder / "Snakefile").write_text(RULES.format(params=extra))
     (folder / "s.py").write_text('open(snakemake.output[0], "w").write("x")\n')
     subprocess.run([SNAKEMAKE, "-j1", "-q"], cwd=folder, check=True, capture_output=True)
     return folder
@@ -88,7 +82,7 @@ def _same_shape(folder: Path) -> Path:
     if len(jobs) < 2:
         raise SystemExit(f"could not read the jobs of the dry run:\n{dry[-2000:]}")
     produced = {f for _, _, out in jobs for f in out}
-    lines = ["import gc", "gc.freeze()", ""]
+    lines = []
     for i, (name, inp, out) in enumerate(sorted(jobs, key=lambda j: j[0] != "all")):
         lines += [f"rule {name}_{i}:" if name != "all" else "rule all:", "    input:"] + [f"        {f!r}," for f in inp]
         if name != "all":
@@ -116,20 +110,16 @@ exec("".join(imports))  # the module-level flexstudy imports of common.smk, as w
 out["imports of common.smk"] = time.perf_counter() - t
 import flexstudy.config as fcfg
 from flexstudy.models.arms import arm_file_path
-from flexstudy.validation import remember_validations, remembered
 for study in config["studies"].values():
     study["arm"] = str(arm_file_path(study["arm"], root))  # as common.smk does
-remember_validations()  # as common.smk does: after a complete run, every validation is remembered
 t = time.perf_counter()
 fcfg.check_config(config, source="config/config.yaml", root=root); fcfg.check_sweeps(config, root=root)
 out["flexstudy checks"] = time.perf_counter() - t
 from snakemake.utils import validate
 schema = root + "/workflow/schemas/config.schema.json"
 t = time.perf_counter()
-remembered("snakemake", config, open(schema, encoding="utf-8").read(), lambda c: validate(c, schema),
-           packages=("snakemake", "jsonschema", "referencing"))
+validate(config, schema)
 out["Snakemake's validation"] = time.perf_counter() - t
-out["JSON Schema imported"] = float("jsonschema" in sys.modules)
 print(json.dumps(out))
 """
 
@@ -166,7 +156,6 @@ def main() -> None:
             "import": ([sys.executable, "-c", "import snakemake.cli"], ROOT),
             "trivial": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "plain", False)),
             "trivial+params": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "params", True)),
-            "trivial+params+freeze": ([SNAKEMAKE, "-j2", "-q"], _trivial(Path(tmp) / "frozen", True, True)),
             "same shape": ([SNAKEMAKE, "-j2", "-q"], _same_shape(Path(tmp) / "shape")),
             "flexstudy": ([SNAKEMAKE, "-j2", "-q"], ROOT),
             "flexstudy, no profile": ([SNAKEMAKE, "-j2", "-q", "--workflow-profile", "none", "--rerun-incomplete",
@@ -186,16 +175,13 @@ def main() -> None:
         print(f"{k:22s} median {m:6.3f} s  ({m / med['import']:.2f} x import)"
               f"   minimum {low[k]:6.3f} s  ({low[k] / low['import']:.2f} x import)"
               f"   paired {paired[k]:.2f} x import")
-    base = med["trivial+params+freeze"]
-    print(f"flexstudy / trivial+params+freeze: {med['flexstudy'] / base:.2f}")
+    base = med["trivial+params"]
+    print(f"flexstudy / trivial+params: {med['flexstudy'] / base:.2f}")
     steps = _steps(args.runs)
-    print(f"flexstudy - trivial+params+freeze: {med['flexstudy'] - base:.3f} s, of which:")
-    imported = steps.pop("JSON Schema imported")
+    print(f"flexstudy - trivial+params: {med['flexstudy'] - base:.3f} s, of which:")
     for k, v in steps.items():
         print(f"  {k:30s} {v:6.3f} s")
     print(f"  {'rule files, rules and DAG':30s} {med['flexstudy'] - base - sum(steps.values()):6.3f} s (the rest)")
-    print(f"  (the JSON Schema validator {'was' if imported else 'was not'} imported: "
-          f"{'a validation was not found in the memo' if imported else 'every validation came from the memo'})")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,6 @@ import os
 import shutil
 import subprocess
 import sys
-from collections import OrderedDict
 from pathlib import Path
 
 import pytest
@@ -16,7 +15,6 @@ import yaml
 from flexstudy.models.arms import load_arm, read_yaml
 from flexstudy.config import check_config
 from flexstudy.errors import ConfigError
-from flexstudy.validation import memo_get, memo_key, remember_validations, remembered, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "tests" / "data" / "smoke.yaml"
@@ -99,83 +97,6 @@ def test_check_config_rejects(tmp_path, case):
     assert expected_file in msg
     for needle in needles:
         assert needle in msg, f"{needle!r} not in {msg!r}"
-
-
-@pytest.fixture
-def memo_dir(tmp_path, monkeypatch):
-    """Validations remembered in a fresh cache folder (as in the workflow's start-up), for one test."""
-    cache = tmp_path / "cache"
-    monkeypatch.setenv("FLEXSTUDY_CACHE_DIR", str(cache))
-    remember_validations()
-    yield cache / "validations"
-    remember_validations(False)
-
-
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_remembered_validations_still_reject_every_bad_input(tmp_path, memo_dir, case, monkeypatch):
-    """The same files, first valid (their validations remembered), then with one mistake: rejected with
-    the message a first validation gives (test_check_config_rejects)."""
-    import jsonschema
-
-    _, which, path, value, needles = case
-    good = _write_inputs(tmp_path, which, path, value, mutate=False)
-    check_config(read_yaml(good), source=str(good), root=ROOT)
-    assert len(list(memo_dir.iterdir())) == 3  # the config and its two arm files
-    # a second check of the same content uses the memo: the validator is not called
-    calls = []
-    real = jsonschema.validators.validator_for
-    monkeypatch.setattr(jsonschema.validators, "validator_for", lambda *a, **k: calls.append(1) or real(*a, **k))
-    check_config(read_yaml(good), source=str(good), root=ROOT)
-    assert calls == []
-    bad = _write_inputs(tmp_path, which, path, value)
-    with pytest.raises(ConfigError) as exc:
-        check_config(read_yaml(bad), source=str(bad), root=ROOT)
-    for needle in needles:
-        assert needle in str(exc.value), f"{needle!r} not in {str(exc.value)!r}"
-
-
-def test_memo_entries_are_what_was_validated(tmp_path, memo_dir, monkeypatch):
-    """Off by default; a damaged entry is not trusted; data JSON does not represent exactly is not
-    remembered; the Snakemake-side entry gives back the validated value."""
-    schema = {"type": "object", "properties": {"a": {"type": "number", "exclusiveMinimum": 0}}}
-    remember_validations(False)
-    validate({"a": 1.0}, schema, "x.yaml")
-    assert not memo_dir.exists()
-    remember_validations()
-    validate({"a": 1.0}, schema, "x.yaml")
-    (entry,) = memo_dir.iterdir()
-    assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is True
-    assert memo_key("flexstudy", {"a": 1}, schema) != memo_key("flexstudy", {"a": 1.0}, schema)
-    assert memo_key("flexstudy", {1: "a"}, schema) is None  # JSON would make the key "1"
-    assert memo_key("flexstudy", {"a": (1.0, 2.0)}, schema) is None  # JSON would make the tuple a list
-    assert memo_key("flexstudy", OrderedDict(a=1.0), schema) is None  # ... and the OrderedDict a dict
-    entry.write_text('{"value": tru')  # a damaged entry: the validation runs again (and passes)
-    assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is None
-    validate({"a": 1.0}, schema, "x.yaml")
-    assert memo_get(memo_key("flexstudy", {"a": 1.0}, schema)) is True
-    with pytest.raises(ConfigError, match="a: expected a number > 0"):
-        validate({"a": -1.0}, schema, "x.yaml")
-    # a validation that fills in defaults (as Snakemake's does): the second run takes them from the memo
-    def fill(c):
-        c["studies"]["s"].setdefault("taguchi", {"iterations": 60})
-
-    def must_not_run(c):
-        raise AssertionError("validated again")
-
-    first = {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}}}}
-    original, second = copy.deepcopy(first), copy.deepcopy(first)
-    remembered("snakemake", first, "{}", fill)
-    remembered("snakemake", second, "{}", must_not_run)
-    assert second == first == {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.3}}, "taguchi": {"iterations": 60}}}}
-    assert list(second["studies"]["s"]) == ["cases", "taguchi"]  # the order is kept
-    changed = {"studies": {"s": {"cases": {"2pi": {"rho_d": 0.4}}}}}
-    with pytest.raises(AssertionError, match="validated again"):
-        remembered("snakemake", changed, "{}", must_not_run)
-    with pytest.raises(AssertionError, match="validated again"):  # another schema
-        remembered("snakemake", original, '{"type": "object"}', must_not_run)
-    assert not list(memo_dir.glob("*.tmp")) and not list(memo_dir.glob(".*"))
-    monkeypatch.setenv("FLEXSTUDY_CACHE_DIR", "off")  # the cache switched off: no memo
-    assert memo_key("flexstudy", {"a": 1.0}, schema) is None
 
 
 def test_valid_smoke_config_passes():

@@ -210,21 +210,6 @@ def test_j1_and_j2_are_byte_identical(smoke_run, smoke_cache, tmp_path):
         assert f.read_bytes() == (smoke_run / "results" / "figures" / f.name).read_bytes(), f.name
 
 
-def test_a_run_after_the_first_validates_from_the_memo(smoke_run, smoke_cache):
-    """The first run remembered its validations (flexstudy.validation): a later run of the same
-    config does not import the JSON Schema validator, and Snakemake's validation taken from the memo
-    gives the same config (the params trigger finds nothing to do)."""
-    assert len(list((smoke_cache / "validations").glob("*.json"))) >= 4  # config (both sides) and 2 arms
-    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "snakemake",
-                           *_snakemake_cmd(smoke_run, SMOKE, "-n", "-j2")[1:]],
-                          capture_output=True, text=True, timeout=300, env=_env(smoke_cache))
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "Nothing to be done" in proc.stdout + proc.stderr
-    imported = {ln.rsplit("|", 1)[-1].strip() for ln in proc.stderr.splitlines() if ln.startswith("import time:")}
-    assert "snakemake.cli" in imported and "flexstudy.config" in imported
-    assert "jsonschema" not in imported
-
-
 def test_parquet_files_are_complete(smoke_run):
     for p in (smoke_run / "results").rglob("*.parquet"):
         pq.read_metadata(p)  # raises on a truncated file

@@ -1,5 +1,5 @@
-"""Where flexstudy keeps its on-disk caches (symbolic derivations, compiled kernels, remembered
-validations), and how it writes files that concurrent processes read."""
+"""Where flexstudy keeps its on-disk caches (symbolic derivations, compiled kernels), and how it
+writes files that concurrent processes read."""
 
 from __future__ import annotations
 

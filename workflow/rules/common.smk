@@ -10,7 +10,7 @@ from flexstudy.errors import ConfigError
 from flexstudy.report.plots.labels import arm_labels
 from flexstudy.plan import Plan
 from flexstudy.report.tables import TABLE_KINDS
-from flexstudy.validation import parameter_units, remember_validations, remembered
+from flexstudy.validation import parameter_units
 
 # one BLAS / OpenMP thread per job, so `-j2` uses two cores
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
@@ -29,9 +29,6 @@ for _name, _swp in config.get("sweeps", {}).items() if isinstance(config.get("sw
     if isinstance(_swp, dict) and isinstance(_swp.get("arm"), str):
         _swp["arm"] = str(arm_file_path(_swp["arm"], _ROOT))
 
-# the JSON Schema validations below are remembered (flexstudy.validation): a config and arm files that
-# passed them are not validated against their schemas again; the other checks run every time
-remember_validations()
 try:
     ARMS = fcfg.check_config(config, source=_SOURCES, root=_ROOT)
     SWEEPS = fcfg.check_sweeps(config, source=_SOURCES, root=_ROOT)
@@ -39,11 +36,8 @@ except ConfigError as _err:
     sys.stderr.write(f"flexstudy: invalid configuration: {_err}\n")
     sys.exit(1)
 
-# Snakemake's validation of the config, which also fills in the schema's defaults; remembered like
-# flexstudy's own: a later run of the same config takes the config with its defaults from the memo
-_CONFIG_SCHEMA = _ROOT / "workflow" / "schemas" / "config.schema.json"
-remembered("snakemake", config, _CONFIG_SCHEMA.read_text(encoding="utf-8"),
-           lambda c: validate(c, str(_CONFIG_SCHEMA)), packages=("snakemake", "jsonschema", "referencing"))
+# Snakemake's validation of the config, which also fills in the schema's defaults
+validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.json"))
 STUDIES = config.get("studies", {})
 if SWEEPS:
     import flexstudy.sweeps.spec as fsw
