@@ -93,18 +93,15 @@ FIGURE_STUDIES = PLAN.figure_studies
 
 
 def hifi_arm(wildcards):
-    """The arm file of a `hifi` case, once Exudyn is known to be there: without it (and without
-    `--sdm conda`, whose environment envs/hifi.yaml brings it) a run stops at the DAG, before any
-    job; a dry run (`-n`) still shows the plan."""
+    """The arm file of a `hifi` case, once Exudyn is known to be there: without it a run stops at the
+    DAG, before any job; a dry run (`-n`) still shows the plan."""
     import importlib.util
 
     from snakemake.exceptions import WorkflowError
-    from snakemake_interface_executor_plugins.settings import DeploymentMethod
 
-    with_conda = DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method
-    if not with_conda and not workflow.dryrun and importlib.util.find_spec("exudyn") is None:
+    if not workflow.dryrun and importlib.util.find_spec("exudyn") is None:
         raise WorkflowError(
             "flexstudy: the target `hifi` needs Exudyn, which is not installed: "
-            "`pip install exudyn==1.13.6` (or run with `--sdm conda`, environment workflow/envs/hifi.yaml)"
+            "`pip install exudyn==1.13.6` (or the package's extra: `pip install 'flexstudy[hifi]'`)"
         )
     return arm_file(wildcards.study)

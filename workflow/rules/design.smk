@@ -38,8 +38,6 @@ rule schedule:
     priority: 5  # the design report waits for the schedules, robustness and fastest decay
     resources:
         runtime=20,
-    conda:
-        "../envs/flexstudy.yaml"
     script:
         "../scripts/schedule.py"
 
@@ -58,8 +56,6 @@ rule rule_designs:
         paper=lambda w: {c: paper_gains(w.study, c) for c in STUDIES[w.study]["cases"]},
     log:
         "logs/{study}/rule_designs.log",
-    conda:
-        "../envs/flexstudy.yaml"
     script:
         "../scripts/rule_designs.py"
 
@@ -81,8 +77,6 @@ rule fastest_decay:
     priority: 5
     resources:
         runtime=20,
-    conda:
-        "../envs/flexstudy.yaml"
     script:
         "../scripts/fastest_decay.py"
 
@@ -110,8 +104,6 @@ for _sid in _robust_studies:
         priority: 5
         resources:
             runtime=20,
-        conda:
-            "../envs/flexstudy.yaml"
         script:
             "../scripts/robustness.py"
 
@@ -144,7 +136,5 @@ rule design_report:
                      "parameter_units": parameter_units(ARMS[s].kind)} for s in STUDIES},
     log:
         "logs/design_report.log",
-    conda:
-        "../envs/flexstudy.yaml"
     script:
         "../scripts/design_report.py"
