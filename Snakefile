@@ -35,11 +35,28 @@ else:
     sweep_targets = lambda: []  # noqa: E731
 
 
+# every target of the configuration; the manifest lists them, and every result file they are made from,
+# with their digests
+RESULTS = [*all_targets(), *design_targets(), *(list(rules.summary.output) if STUDIES else []), *sweep_targets()]
+
+
 rule all:
     default_target: True
     input:
-        all_targets(),
-        design_targets(),
-        rules.summary.output if STUDIES else [],
-        sweep_targets(),
+        RESULTS,
+        "results/manifest.parquet",
 
+
+rule manifest:
+    input:
+        result_files(workflow.rules, RESULTS),
+    output:
+        "results/manifest.parquet",
+    params:
+        rules=lambda w, input: {str(f): producer_of(workflow.rules, f) for f in input},
+    log:
+        "logs/manifest.log",
+    conda:
+        "workflow/envs/flexstudy.yaml"
+    script:
+        "workflow/scripts/manifest.py"

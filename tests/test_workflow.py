@@ -2,6 +2,7 @@
 byte-identical reruns (-j1 vs -j2), safe interruption, and rerun scoping."""
 
 import hashlib
+import json
 import os
 import shutil
 import signal
@@ -208,6 +209,58 @@ def test_j1_and_j2_are_byte_identical(smoke_run, smoke_cache, tmp_path):
     figs = sorted((tmp_path / "results" / "figures").glob("*.png"))
     for f in figs:
         assert f.read_bytes() == (smoke_run / "results" / "figures" / f.name).read_bytes(), f.name
+
+
+def test_every_parquet_file_carries_its_provenance(smoke_run):
+    """The package and library versions, the commit (when the workflow is in a git repository), the
+    digests of the config and of the arm files each table depends on, the engine settings, the rule;
+    no absolute path."""
+    from importlib import metadata
+
+    import flexstudy
+    from flexstudy.provenance import config_sha256, read_provenance
+
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True)
+    arms = {f"config/arms/{n}.yaml": hashlib.sha256((ROOT / "config" / "arms" / f"{n}.yaml").read_bytes()).hexdigest()
+            for n in ("single_link", "tr_manipulator")}
+    files = sorted((smoke_run / "results").rglob("*.parquet"))
+    assert len(files) > 20
+    for p in files:
+        got = read_provenance(p)
+        assert got["flexstudy"] == flexstudy.__version__, p
+        assert {k: got["versions"][k] for k in ("numpy", "scipy", "numba")} == \
+            {k: metadata.version(k) for k in ("numpy", "scipy", "numba")}, p
+        if head.returncode == 0:
+            assert got["git"]["commit"] == head.stdout.strip() and isinstance(got["git"]["dirty"], bool), p
+        assert got["config_sha256"] == config_sha256(yaml.safe_load(SMOKE.read_text())), p
+        assert got["engine"]["numerics_defaults"]["tol"] > 0, p
+        assert got["rule"], p
+        assert got["arms"], p  # every table depends on an arm file, directly or through its inputs
+        for name, arm in got["arms"].items():
+            assert arm["sha256"] == arms[name], (p, name)
+        assert str(ROOT) not in json.dumps(got) and str(smoke_run) not in json.dumps(got), p
+        study = p.relative_to(smoke_run / "results").parts[0]
+        if study in ("single_link", "tr_manipulator"):
+            assert list(got["arms"]) == [f"config/arms/{study}.yaml"], p
+
+
+def test_manifest_lists_every_result_file(smoke_run):
+    """Every file under results/ but the manifest itself, once, with its digest, size and the rule that
+    wrote it (the rule recorded in each Parquet file's provenance)."""
+    from flexstudy.io import read_parquet
+    from flexstudy.provenance import read_provenance
+
+    man = read_parquet(smoke_run / "results" / "manifest.parquet")
+    res = smoke_run / "results"
+    files = {f"results/{p.relative_to(res).as_posix()}" for p in res.rglob("*") if p.is_file()} - {"results/manifest.parquet"}
+    assert sorted(man["path"]) == man["path"].tolist() == sorted(files)
+    for row in man.itertuples():
+        data = (smoke_run / row.path).read_bytes()
+        assert row.sha256 == hashlib.sha256(data).hexdigest() and row.bytes == len(data), row.path
+        if row.path.endswith(".parquet"):
+            assert row.rule == read_provenance(smoke_run / row.path)["rule"], row.path
+        else:
+            assert isinstance(row.rule, str) and row.rule, row.path
 
 
 def test_parquet_files_are_complete(smoke_run):

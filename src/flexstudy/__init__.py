@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 
+from ._version import __version__
 from .errors import ConfigError, FlexStudyError, NumericalError, UnstableError
 from .engine.stability import floquet, multipliers, rho_max  # numpy only; eager, so that `flexstudy.floquet` is the function
 
@@ -36,7 +37,6 @@ __all__ = [
     "UnstableError",
 ]
 
-__version__ = "0.1.0"
 
 
 def __getattr__(name):

@@ -4,6 +4,10 @@ Every table is written with pyarrow, without the pandas index, with fixed
 compression and a fixed row-group size, to a temporary name in the target
 folder and then renamed, so a run that is killed never leaves a truncated
 file under the final name and two runs write byte-identical files.
+
+Every table also carries its provenance (:mod:`flexstudy.provenance`) under the schema metadata key
+``flexstudy.provenance``: the package and library versions, and, in a workflow job, the git commit,
+the digests of the configuration and of the arm files it depends on, the engine settings and the rule.
 """
 
 from __future__ import annotations
@@ -19,8 +23,10 @@ import pyarrow.parquet as pq
 
 from .cache import write_atomic
 from .errors import NumericalError
+from .provenance import PROVENANCE_KEY, job_provenance, read_provenance
 
-__all__ = ["write_parquet", "read_parquet", "read_metadata", "write_text", "check_finite_table", "setup_logging"]
+__all__ = ["write_parquet", "read_parquet", "read_metadata", "read_provenance", "write_text", "check_finite_table",
+           "setup_logging"]
 
 
 def check_finite_table(df: pd.DataFrame, name: str, allow_null: tuple = (), null_ok: pd.DataFrame | None = None) -> None:
@@ -68,7 +74,8 @@ def write_parquet(df: pd.DataFrame, path, metadata: dict | None = None, allow_nu
     path : str or Path
     metadata : dict, optional
         JSON-serializable key-value pairs stored in the Parquet schema metadata
-        under ``flexstudy`` (units, diagnostics, provenance).
+        under ``flexstudy`` (units, diagnostics); the provenance
+        (:func:`flexstudy.provenance.job_provenance`) goes under ``flexstudy.provenance``.
     allow_null : tuple of str
         Columns allowed to hold nulls (see :func:`check_finite_table`).
     null_ok : DataFrame of bool, optional
@@ -81,6 +88,7 @@ def write_parquet(df: pd.DataFrame, path, metadata: dict | None = None, allow_nu
     meta.pop(b"pandas", None)
     if metadata:
         meta[b"flexstudy"] = json.dumps(metadata, sort_keys=True, default=float).encode()
+    meta[PROVENANCE_KEY] = json.dumps(job_provenance(), sort_keys=True).encode()
     table = table.replace_schema_metadata(meta)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)

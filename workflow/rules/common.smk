@@ -1,11 +1,15 @@
 # Configuration checks, the study lookups of the rules and every target list; everything here runs
 # before any job is scheduled.  The DAG depends on the configuration only (never on which files exist).
+import json
 import os
 import sys
 from pathlib import Path
 
 import flexstudy.config as fcfg
-from flexstudy.models.arms import arm_file_path
+import flexstudy.provenance as fprov
+from flexstudy.provenance import producer_of, result_files
+from flexstudy.engine.kernels import specialised_sizes
+from flexstudy.models.arms import NUMERICS_DEFAULTS, arm_file_path
 from flexstudy.errors import ConfigError
 from flexstudy.report.plots.labels import arm_labels
 from flexstudy.plan import Plan
@@ -16,9 +20,18 @@ from flexstudy.validation import parameter_units
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
     os.environ[_var] = "1"
 
-_ROOT = Path(workflow.basedir)
+# the workflow's own folder (the one holding the Snakefile), also when it is used as a module of
+# another workflow, whose main Snakefile lives elsewhere
+_ROOT = Path(workflow.current_basedir.get_path_or_uri(secret_free=False)).resolve().parents[1]
+# every job imports flexstudy from this workflow's own source folder (the library of the same checkout as
+# the rules, also in a conda environment of workflow/envs, which installs the dependencies only)
+_PATH_VAR = "PYTHONPATH"
+if (_ROOT / "src" / "flexstudy").is_dir():
+    os.environ[_PATH_VAR] = os.pathsep.join([str(_ROOT / "src"), *filter(None, [os.environ.get(_PATH_VAR)])])
 _SOURCES = ", ".join(str(p) for p in (getattr(workflow, "configfiles", None) or ["config/config.yaml"]))
 
+# the configuration's digest is taken as read, before paths are resolved and defaults filled in
+_CONFIG_SHA256 = fprov.config_sha256(config)
 
 # arm files are looked up relative to the working directory, then to the workflow root
 for _sid, _study in config.get("studies", {}).items() if isinstance(config.get("studies"), dict) else []:
@@ -38,6 +51,15 @@ except ConfigError as _err:
 
 # Snakemake's validation of the config, which also fills in the schema's defaults
 validate(config, str(_ROOT / "workflow" / "schemas" / "config.schema.json"))
+
+# The run's provenance (flexstudy.provenance), once per run: every job inherits it in the environment
+# and flexstudy.io.write_parquet stores it, with the job's rule and arm files, in every Parquet file.
+_ARM_FILES = {str(a.source): a.numerics for a in ARMS.values()}
+_ARM_FILES.update({str(s.arm_file): None for s in SWEEPS.values() if str(s.arm_file) not in _ARM_FILES})
+PROVENANCE = fprov.run_provenance(config, _ARM_FILES, _ROOT, engine={
+    "numerics_defaults": NUMERICS_DEFAULTS, "specialised_sizes": sorted(specialised_sizes())})
+PROVENANCE["config_sha256"] = _CONFIG_SHA256
+os.environ[fprov.PROVENANCE_ENV] = json.dumps(PROVENANCE, sort_keys=True)
 STUDIES = config.get("studies", {})
 if SWEEPS:
     import flexstudy.sweeps.spec as fsw
@@ -93,15 +115,19 @@ FIGURE_STUDIES = PLAN.figure_studies
 
 
 def hifi_arm(wildcards):
-    """The arm file of a `hifi` case, once Exudyn is known to be there: without it a run stops at the
-    DAG, before any job; a dry run (`-n`) still shows the plan."""
+    """The arm file of a `hifi` case, once Exudyn is known to be there: without it (and without
+    `--sdm conda`, whose environment envs/hifi.yaml brings it) a run stops at the DAG, before any
+    job; a dry run (`-n`) still shows the plan."""
     import importlib.util
 
     from snakemake.exceptions import WorkflowError
+    from snakemake_interface_executor_plugins.settings import DeploymentMethod
 
-    if not workflow.dryrun and importlib.util.find_spec("exudyn") is None:
+    with_conda = DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method
+    if not with_conda and not workflow.dryrun and importlib.util.find_spec("exudyn") is None:
         raise WorkflowError(
             "flexstudy: the target `hifi` needs Exudyn, which is not installed: "
-            "`pip install exudyn==1.13.6` (or the package's extra: `pip install 'flexstudy[hifi]'`)"
+            "`pip install exudyn==1.13.6` (the package's extra `hifi`; or run with `--sdm conda`, "
+            "environment workflow/envs/hifi.yaml)"
         )
     return arm_file(wildcards.study)

@@ -38,6 +38,8 @@ rule schedule:
     priority: 5  # the design report waits for the schedules, robustness and fastest decay
     resources:
         runtime=20,
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/schedule.py"
 
@@ -56,6 +58,8 @@ rule rule_designs:
         paper=lambda w: {c: paper_gains(w.study, c) for c in STUDIES[w.study]["cases"]},
     log:
         "logs/{study}/rule_designs.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/rule_designs.py"
 
@@ -77,6 +81,8 @@ rule fastest_decay:
     priority: 5
     resources:
         runtime=20,
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/fastest_decay.py"
 
@@ -104,6 +110,8 @@ for _sid in _robust_studies:
         priority: 5
         resources:
             runtime=20,
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/robustness.py"
 
@@ -136,5 +144,7 @@ rule design_report:
                      "parameter_units": parameter_units(ARMS[s].kind)} for s in STUDIES},
     log:
         "logs/design_report.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/design_report.py"

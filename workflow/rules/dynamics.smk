@@ -9,6 +9,8 @@ rule modal_constants:
         "results/{study}/modal_constants.parquet",
     log:
         "logs/{study}/modal_constants.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/modal_constants.py"
 
@@ -35,6 +37,8 @@ for _sid in STUDIES:
         resources:
             runtime=30,
             mem_mb=4000,
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/taguchi.py"
 
@@ -61,5 +65,7 @@ for _sid in STUDIES:
             paper_gains=[paper_gains(_sid, c) for c in STUDIES[_sid]["cases"]],
         log:
             f"logs/{_sid}/response.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/response.py"

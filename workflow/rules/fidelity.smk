@@ -25,6 +25,8 @@ for _sid in FIDELITY_STUDIES:
             cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
         log:
             f"logs/{_sid}/fidelity.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/fidelity.py"
 
@@ -42,6 +44,8 @@ for _sid in FIDELITY_STUDIES:
             modes=(STUDIES[_sid].get("fidelity") or {}).get("modes", [1, 2, 3, 4]),
         log:
             f"logs/{_sid}/mode_convergence.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/mode_convergence.py"
 
@@ -71,6 +75,8 @@ rule mode_convergence_table:
         ),
     log:
         "logs/tables/mode_convergence.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/mode_convergence_table.py"
 
@@ -95,6 +101,8 @@ rule fidelity_table:
         reference="best",
     log:
         "logs/tables/fidelity.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/fidelity_table.py"
 
@@ -119,6 +127,8 @@ rule fidelity_hifi_table:
         reference="hifi",
     log:
         "logs/tables/fidelity_hifi.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/fidelity_table.py"
 
@@ -137,6 +147,8 @@ rule hifi_case:
         "logs/{study}/hifi/{case}.log",
     resources:
         runtime=30,
+    conda:
+        "../envs/hifi.yaml"
     script:
         "../scripts/fidelity_hifi.py"
 

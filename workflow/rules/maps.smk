@@ -25,6 +25,8 @@ for _sid in MAP_STUDIES:
             f"logs/{_sid}/stability.log",
         resources:
             runtime=60,
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/stability_map.py"
 
@@ -43,6 +45,8 @@ rule omega_sweep:
         "logs/{study}/omega_sweep.log",
     resources:
         runtime=20,
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/omega_sweep.py"
 
@@ -76,5 +80,7 @@ for _sid in [s for s in STUDIES if map_figure_outputs(s)]:
             figure=map_figure_params(_sid),
         log:
             f"logs/{_sid}/figures/maps.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/map_figures.py"

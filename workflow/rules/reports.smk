@@ -45,6 +45,8 @@ for _sid in TABLE_STUDIES:
             tables=table_params(_sid),
         log:
             f"logs/tables/{_sid}.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/tables.py"
 
@@ -76,6 +78,8 @@ for _sid in FIGURE_STUDIES:
             labels=arm_labels(ARMS[_sid]),
         log:
             f"logs/figures/{_sid}.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/figures.py"
 
@@ -103,5 +107,7 @@ rule summary:
         tables=[{**STUDIES[sid]["tables"][name], "name": name, "study": sid} for sid, name in _SUMMARY_TABLES],
     log:
         "logs/summary.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/summary.py"

@@ -56,6 +56,8 @@ for _n, _sw in SWEEPS.items():
         # on a cluster, `group-components: [sweep_blocks=<k>]` (profiles/slurm) submits k blocks per cluster job
         group:
             "sweep_blocks"
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/sweep_block.py"
 
@@ -80,6 +82,8 @@ for _n, _sw in SWEEPS.items():
             figures=sweep_figure_specs(_n),
         log:
             f"logs/sweeps/{_n}/summary.log",
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/sweep_summary.py"
 
@@ -102,5 +106,7 @@ for _n, _sw in SWEEPS.items():
                 dataset=lambda w, input: os.path.dirname(os.path.dirname(input.blocks[0])),
             log:
                 f"logs/sweeps/{_n}/sensitivity.log",
+            conda:
+                "../envs/flexstudy.yaml"
             script:
                 "../scripts/sweep_sensitivity.py"

@@ -23,6 +23,8 @@ for _sid in VERIFICATION_STUDIES:
             f"logs/{_sid}/nonlinear.log",
         resources:
             runtime=60,
+        conda:
+            "../envs/flexstudy.yaml"
         script:
             "../scripts/nonlinear.py"
 
@@ -49,5 +51,7 @@ rule verification:
         cases=[[sid, cid] for sid, cid in VERIFICATION_CASES],
     log:
         "logs/tables/verification.log",
+    conda:
+        "../envs/flexstudy.yaml"
     script:
         "../scripts/verification.py"
