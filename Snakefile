@@ -12,7 +12,7 @@ min_version("9.0")
 # would be merged with the user's --configfile, scheduling the papers' studies as well.
 if "studies" not in config and "sweeps" not in config:
 
-    configfile: os.path.join(workflow.basedir, "config", "config.yaml")
+    configfile: workflow.source_path("config/config.yaml")
 
 
 # the report (`snakemake --report report.html`) opens on the reproduction at a glance (rule summary)
