@@ -133,7 +133,8 @@ class Plan:
     def verification_targets(self) -> list:
         if not self.verification_cases:
             return []
-        return ["results/tables/verification.parquet", "results/tables/verification.md"]
+        return ["results/tables/verification.parquet", "results/tables/verification.md",
+                "results/tables/verification.html"]
 
     def fidelity_targets(self) -> list:
         if not self.fidelity_cases:
@@ -141,8 +142,10 @@ class Plan:
         return self.case_files("fidelity", self.fidelity_cases) + [
             "results/tables/fidelity.parquet",
             "results/tables/fidelity.md",
+            "results/tables/fidelity.html",
             "results/tables/mode_convergence.parquet",
             "results/tables/mode_convergence.md",
+            "results/tables/mode_convergence.html",
             "results/figures/mode_convergence.png",
         ]
 
@@ -150,7 +153,8 @@ class Plan:
         """The optional high-fidelity reference (target `hifi`, needs Exudyn)."""
         if not self.fidelity_cases:
             return []
-        return self.hifi_files + ["results/tables/fidelity_hifi.parquet", "results/tables/fidelity_hifi.md"]
+        return self.hifi_files + ["results/tables/fidelity_hifi.parquet", "results/tables/fidelity_hifi.md",
+                                  "results/tables/fidelity_hifi.html"]
 
     def all_targets(self) -> list:
         return self.study_targets() + self.maps_targets() + self.verification_targets() + self.fidelity_targets()

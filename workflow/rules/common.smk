@@ -70,6 +70,19 @@ else:
     SWEEP_BLOCKS, SWEEP_SETTINGS = {}, {}
 
 
+def caption_file(key, text):
+    """The path of a report caption holding ``text`` (reStructuredText), for one report entry.
+
+    Snakemake renders one caption file per entry, and a job's entries share its context, so an
+    entry's own caption is a file of its own: written under .snakemake/flexstudy/captions/ of the
+    working directory at every parse (only when its text changed), from the configuration."""
+    path = Path(".snakemake", "flexstudy", "captions", f"{key}.rst").resolve()
+    if not path.is_file() or path.read_text(encoding="utf-8") != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
 def sweep_figure_specs(name):
     import flexstudy.sweeps.spec as fsw
 

@@ -55,14 +55,15 @@ rule mode_convergence_table:
         case_files("mode_convergence", FIDELITY_CASES),
     output:
         parquet="results/tables/mode_convergence.parquet",
-        markdown=report(
-            "results/tables/mode_convergence.md",
+        markdown="results/tables/mode_convergence.md",
+        html=report(
+            "results/tables/mode_convergence.html",
             caption="../report/mode_convergence.rst",
             category="Beyond the papers",
             subcategory="Mode convergence",
             labels={"analysis": "mode convergence", "study": ", ".join(FIDELITY_STUDIES),
                     "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "output": "table",
-                    "file": "mode_convergence.md"},
+                    "file": "mode_convergence.html"},
         ),
         figure=report(
             "results/figures/mode_convergence.png",
@@ -73,6 +74,8 @@ rule mode_convergence_table:
                     "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "output": "figure",
                     "file": "mode_convergence.png"},
         ),
+    params:
+        labels={s: arm_labels(ARMS[s]) for s in FIDELITY_STUDIES},
     log:
         "logs/tables/mode_convergence.log",
     conda:
@@ -87,16 +90,18 @@ rule fidelity_table:
         hifi=[],
     output:
         parquet="results/tables/fidelity.parquet",
-        markdown=report(
-            "results/tables/fidelity.md",
+        markdown="results/tables/fidelity.md",
+        html=report(
+            "results/tables/fidelity.html",
             caption="../report/fidelity.rst",
             category="Beyond the papers",
             subcategory="Model fidelity",
             labels={"analysis": "model fidelity (reference: best model level)", "study": ", ".join(FIDELITY_STUDIES),
                     "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "output": "table",
-                    "file": "fidelity.md"},
+                    "file": "fidelity.html"},
         ),
     params:
+        labels={s: arm_labels(ARMS[s]) for s in FIDELITY_STUDIES},
         cases=[list(pair) for pair in FIDELITY_CASES],
         reference="best",
     log:
@@ -113,16 +118,18 @@ rule fidelity_hifi_table:
         hifi=HIFI_FILES,
     output:
         parquet="results/tables/fidelity_hifi.parquet",
-        markdown=report(
-            "results/tables/fidelity_hifi.md",
+        markdown="results/tables/fidelity_hifi.md",
+        html=report(
+            "results/tables/fidelity_hifi.html",
             caption="../report/fidelity.rst",
             category="Beyond the papers",
             subcategory="Model fidelity",
             labels={"analysis": "model fidelity (reference: Exudyn high-fidelity model)", "study": ", ".join(FIDELITY_STUDIES),
                     "case": ", ".join(f"{sid}/{cid}" for sid, cid in FIDELITY_CASES), "output": "table",
-                    "file": "fidelity_hifi.md"},
+                    "file": "fidelity_hifi.html"},
         ),
     params:
+        labels={s: arm_labels(ARMS[s]) for s in FIDELITY_STUDIES},
         cases=[list(pair) for pair in FIDELITY_CASES],
         reference="hifi",
     log:

@@ -67,6 +67,9 @@ for _sid in [s for s in STUDIES if map_figure_outputs(s)]:
                     category="Beyond the papers",
                     subcategory="Omega sweeps" if f.endswith("omega_sweep.png") else "Stability maps",
                     labels={
+                        # the study's position in the config, then the case's in the natural order (2pi before 10pi)
+                        ORDER_LABEL: f"{list(STUDIES).index(_sid) + 1}."
+                        + order_labels(STUDIES[_sid]["cases"]).get(os.path.basename(f)[len("stability_"):-4], "00"),
                         "analysis": "omega sweep" if f.endswith("omega_sweep.png") else "stability map",
                         "study": _sid,
                         "case": "" if f.endswith("omega_sweep.png") else os.path.basename(f)[len("stability_"):-4],

@@ -3,6 +3,7 @@
 # Report entries: one category per study (subcategories Tables and Figures), labelled by the paper item
 # each reproduces (flexstudy.report.plots.labels.paper_item: "Table VI", "Fig. 3", else the kind), its case(s) and caption.
 # Only lambdas here: plain functions beside rules trigger the linter's "Mixed rules and functions".
+from flexstudy.report.captions import ORDER_LABEL, figure_caption, order_labels, table_caption
 from flexstudy.report.plots.labels import paper_item
 
 # the case label of a table: its `case`, else the cases it reads (kinds reading gains or Floquet tables)
@@ -11,7 +12,12 @@ _table_case = lambda sid, spec: (  # noqa: E731
     else ", ".join(spec.get("cases", STUDIES[sid]["cases"]))
     if {"gains", "floquet"} & set(TABLE_KINDS[spec["kind"]].inputs) else ""
 )
-_item_labels = lambda sid, name, spec, case, ext: {  # noqa: E731
+# an entry's position among the study's tables (figures): the natural order of their captions
+# (Fig. 2 before Fig. 10), then the configuration's order
+_positions = lambda sid, what: order_labels(  # noqa: E731
+    STUDIES[sid][what], {n: sp.get("caption") or paper_item(n, sp) for n, sp in STUDIES[sid][what].items()})
+_item_labels = lambda sid, name, spec, case, ext, what: {  # noqa: E731
+    ORDER_LABEL: _positions(sid, what)[name],
     "reproduces": paper_item(name, spec),
     "case": case,
     "study": sid,
@@ -34,15 +40,18 @@ for _sid in TABLE_STUDIES:
             + [
                 report(
                     f"results/tables/{name}.html",
-                    caption="../report/table.rst",
+                    caption=caption_file(f"table_{name}", table_caption(
+                        name, spec, _sid, paper_item(name, spec), STUDIES[_sid].get("reference"),
+                        _table_case(_sid, spec))),
                     category=_sid,
                     subcategory="Tables",
-                    labels=_item_labels(_sid, name, spec, _table_case(_sid, spec), "html"),
+                    labels=_item_labels(_sid, name, spec, _table_case(_sid, spec), "html", "tables"),
                 )
                 for name, spec in STUDIES[_sid]["tables"].items()
             ],
         params:
             tables=table_params(_sid),
+            labels={_sid: arm_labels(ARMS[_sid])},
         log:
             f"logs/tables/{_sid}.log",
         conda:
@@ -64,10 +73,11 @@ for _sid in FIGURE_STUDIES:
             [
                 report(
                     f"results/figures/{name}.png",
-                    caption="../report/figure.rst",
+                    caption=caption_file(f"figure_{name}", figure_caption(
+                        name, spec, _sid, paper_item(name, spec), ", ".join(spec["cases"]))),
                     category=_sid,
                     subcategory="Figures",
-                    labels=_item_labels(_sid, name, spec, ", ".join(spec["cases"]), "png"),
+                    labels=_item_labels(_sid, name, spec, ", ".join(spec["cases"]), "png", "figures"),
                 )
                 for name, spec in STUDIES[_sid]["figures"].items()
             ],

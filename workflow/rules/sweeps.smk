@@ -18,6 +18,7 @@ sweep_targets = lambda: [  # noqa: E731
         *_sweep_block_files(n),
         f"results/sweep_tables/{n}/summary.parquet",
         f"results/sweep_tables/{n}/summary.md",
+        f"results/sweep_tables/{n}/summary.html",
         *_sweep_readings(n),
         *_sweep_figures(n),
         *(
@@ -69,6 +70,9 @@ for _n, _sw in SWEEPS.items():
         output:
             table=f"results/sweep_tables/{_n}/summary.parquet",
             markdown=f"results/sweep_tables/{_n}/summary.md",
+            html=report(f"results/sweep_tables/{_n}/summary.html", caption="../report/sweep_summary.rst",
+                        category="Design-space sweeps", subcategory=_n,
+                        labels={"sweep": _n, "figure": "summary table", "file": f"sweep_tables/{_n}/summary.html"}),
             readings=_sweep_readings(_n),
             figures=[
                 report(f, caption="../report/sweep_figure.rst", category="Design-space sweeps", subcategory=_n,

@@ -37,17 +37,19 @@ rule verification:
         nonlinear=case_files("nonlinear", VERIFICATION_CASES),
     output:
         parquet="results/tables/verification.parquet",
-        markdown=report(
-            "results/tables/verification.md",
+        markdown="results/tables/verification.md",
+        html=report(
+            "results/tables/verification.html",
             caption="../report/verification.rst",
             category="Beyond the papers",
             subcategory="Nonlinear check",
             labels={"analysis": "nonlinear check", "study": ", ".join(VERIFICATION_STUDIES),
                     "case": ", ".join(f"{sid}/{cid}" for sid, cid in VERIFICATION_CASES), "output": "table",
-                    "file": "verification.md"},
+                    "file": "verification.html"},
         ),
     params:
         studies=VERIFICATION_STUDIES,
+        labels={s: arm_labels(ARMS[s]) for s in VERIFICATION_STUDIES},
         cases=[[sid, cid] for sid, cid in VERIFICATION_CASES],
     log:
         "logs/tables/verification.log",

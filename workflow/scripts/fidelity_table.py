@@ -4,7 +4,7 @@ The reference is the high-fidelity ANCF model when its files are inputs (target 
 """
 
 from flexstudy.io import read_metadata, read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.report.tables import fidelity_summary, to_markdown
+from flexstudy.report.tables import column_units, fidelity_summary, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -15,4 +15,6 @@ table, meta = fidelity_summary(cases, [read_parquet(f) for f in sm.input.fidelit
                                [read_metadata(f) for f in sm.input.hifi] if hifi is not None else None)
 log.info("%s\n%s", meta["note"], table.to_string())
 write_parquet(table, sm.output.parquet, metadata=meta)
-write_text(to_markdown(table, "Model fidelity of the single-link arm") + f"\n{meta['note']}\n", sm.output.markdown)
+title = "Model fidelity of the single-link arm"
+write_text(to_markdown(table, title) + f"\n{meta['note']}\n", sm.output.markdown)
+write_text(to_html(table, title, column_units(table.columns, sm.params.labels), meta["note"]), sm.output.html)

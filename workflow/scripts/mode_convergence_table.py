@@ -5,7 +5,7 @@ import pandas as pd
 from flexstudy.response.fidelity import fig_mode_convergence
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.report.plots import save
-from flexstudy.report.tables import to_markdown
+from flexstudy.report.tables import column_units, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -16,5 +16,7 @@ note = ("paper's model (no options) with N assumed modes, mode 1 at the configur
         "for the added modes; gains: the designed N = 1 gains; omega_e*: elastic frequencies (rad/s) with the hub "
         "held (sqrt eig M_ee^-1 EI k*); amplitudes: max over the periodic response")
 write_parquet(table, sm.output.parquet, metadata={"note": note}, allow_null=nulls)
-write_text(to_markdown(table, "Mode-count convergence of the single-link arm") + f"\n{note}\n", sm.output.markdown)
+title = "Mode-count convergence of the single-link arm"
+write_text(to_markdown(table, title) + f"\n{note}\n", sm.output.markdown)
+write_text(to_html(table, title, column_units(table.columns, sm.params.labels), note), sm.output.html)
 save(fig_mode_convergence(table), sm.output.figure)

@@ -2,6 +2,7 @@
 
 
 from flexstudy.io import setup_logging, write_parquet, write_text
+from flexstudy.report.tables import column_units, to_html
 from flexstudy.report.plots import save
 from flexstudy.report.plots.sweeps import fig_sweep_heatmap
 from flexstudy.sweeps.dataset import largest_feasible, read_files, remove_stale, summary_table
@@ -17,6 +18,7 @@ cols = sw.columns
 summ = summary_table(df, cols)
 write_parquet(summ, sm.output.table, metadata={"sweep": sw.name}, allow_null=tuple(summ.columns))
 write_text(summ.to_markdown(index=False, floatfmt=".6g") + "\n", sm.output.markdown)
+write_text(to_html(summ, f"Sweep {sw.name}: summary per analysis", column_units(summ.columns)), sm.output.html)
 outs = iter(sm.output.readings)
 for name, spec in sw.readings.items():
     sub = df[df["analysis"] == spec["analysis"]]

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.report.papers.reference import PAPERS
-from flexstudy.report.tables import build_table, to_html, to_markdown
+from flexstudy.report.tables import build_table, column_units, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -35,4 +35,4 @@ for name, p in sm.params.tables.items():
     write_parquet(table, outputs[f"{name}.parquet"],
                   metadata={"study": p["study"], "kind": spec["kind"], "reference": p["reference"]})
     write_text(to_markdown(table, caption), outputs[f"{name}.md"])
-    write_text(to_html(table, caption), outputs[f"{name}.html"])
+    write_text(to_html(table, caption, column_units(table.columns, sm.params.labels)), outputs[f"{name}.html"])

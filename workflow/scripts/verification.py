@@ -3,7 +3,7 @@
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.response.nonlinear import verification_rows, verification_table
-from flexstudy.report.tables import stack_rows, to_markdown
+from flexstudy.report.tables import column_units, stack_rows, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -19,3 +19,4 @@ keep += [c for c in table.columns if c.startswith(("max_abs_diff_y", "rel_diff_y
 keep += [c for c in table.columns if c.startswith(("max_abs_tau_flex_", "max_torque_diff_", "rel_torque_diff_"))]
 title = "Nonlinear minus linear periodic response (max over one period; full table in verification.parquet)"
 write_text(to_markdown(table[keep], title), sm.output.markdown)
+write_text(to_html(table[keep], title, column_units(keep, sm.params.labels)), sm.output.html)

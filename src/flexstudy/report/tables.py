@@ -8,7 +8,8 @@ columns give the deviation of ours from them.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,8 @@ import pandas as pd
 
 from ..errors import ConfigError
 
-__all__ = ["TableKind", "TABLE_KINDS", "build_table", "fidelity_summary", "stack_rows", "to_markdown", "to_html"]
+__all__ = ["TableKind", "TABLE_KINDS", "build_table", "fidelity_summary", "stack_rows", "to_markdown", "to_html",
+           "column_units", "TABLE_CSS"]
 
 
 def _rel(ours, paper):
@@ -300,8 +302,152 @@ def to_markdown(df: pd.DataFrame, title: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def to_html(df: pd.DataFrame, title: str = "") -> str:
-    """A self-contained HTML rendering of a table (for the Snakemake report)."""
-    body = df.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.6g}", border=0)
-    head = f"<h3>{title}</h3>\n" if title else ""
-    return f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{title}</title></head>\n<body>\n{head}{body}\n</body></html>\n"
+#: units of the columns every table may have (SI; "-" for a dimensionless number)
+_UNITS = {
+    "omega": "rad/s", "omega_over_pi": "-", "rho_d": "-", "rho_max": "-", "rho_max_error_estimate": "-",
+    "rho_max_coarse": "-", "rho_max_minus_rho_d": "-", "rho_min": "-", "decay_rate": "1/s", "decay_rate_d": "1/s",
+    "snr": "dB", "snr_recomputed": "dB", "mean_snr": "dB", "liouville_residual": "-", "settle_residual": "-",
+    "periodicity_residual": "-", "steps": "-", "periods": "-", "iterations": "-", "iteration": "-", "trial": "-",
+    "level": "-", "n_modes": "-", "mode": "-", "beta_l": "-", "agreeing_digits": "-",
+    "modulus": "-", "t": "s", "x_E": "m", "y_E": "m", "w_E": "m", "d_e": "m", "d_e_m": "m", "tip_diff_m": "m",
+    "tip_distance": "m", "value": "(per quantity)",
+}
+_PREFIXES = ("paper_", "taguchi_", "ref_max_abs_", "max_abs_diff_", "max_abs_", "max_", "diff_", "min_")
+_FORCE_COLUMNS = re.compile(r"^(?:max_torque_diff_|max_abs_tau_flex_)(\d+)$")
+_INDEXED = re.compile(r"^(dy|y|tau|k[pd]|level_k[pd]|omega_e|dtau)(\d+)(_law)?$")
+
+
+def _joined(values, names) -> str | None:
+    """One unit, or where the arms disagree ``"rad (single_link); m (tr_manipulator)"``."""
+    pairs = [(v, n) for v, n in zip(values, names) if v]
+    if not pairs:
+        return None
+    if len({v for v, _ in pairs}) == 1:
+        return pairs[0][0]
+    return "; ".join(f"{v} ({n})" for v, n in pairs)
+
+
+def column_units(columns, labels: Mapping | None = None) -> dict:
+    """``{column: unit}`` of a table's columns, where the column's name says it.
+
+    Parameters
+    ----------
+    columns : iterable of str
+    labels : mapping
+        ``{study: labels}``, :func:`flexstudy.report.plots.labels.arm_labels` of the arm of each
+        study whose rows the table holds (gain, coordinate and force units); where the arms of a
+        table disagree, the unit is given per study: ``"rad (single_link); m (tr_manipulator)"``.
+
+    Returns
+    -------
+    dict
+        Columns whose unit is known; ``rel_*`` (relative deviations) are dimensionless.
+    """
+    names, labels = list((labels or {}).keys()), list((labels or {}).values())
+    out = {}
+    for col in columns:
+        if col.startswith(("rel_", "rel_dev")):
+            out[col] = "-"
+            continue
+        base = _FORCE_COLUMNS.sub(r"tau\1", col)
+        for pre in _PREFIXES:
+            if base.startswith(pre) and base != pre.rstrip("_"):
+                base = base[len(pre):]
+                break
+        base = base.removesuffix("_amplitude").removesuffix("_best")
+        if base not in _UNITS and base.endswith(("_min", "_max")) and base[:-4] in _UNITS:
+            base = base[:-4]  # the range of a column: its unit
+        if base in _UNITS:
+            out[col] = _UNITS[base]
+            continue
+        m = _INDEXED.match(base)
+        if not m or not labels:
+            if m and m.group(1) == "omega_e":
+                out[col] = "rad/s"
+            continue
+        kind, j = m.group(1), int(m.group(2)) - 1
+        if kind == "omega_e":
+            out[col] = "rad/s"
+        elif kind in ("y", "dy"):
+            per = "/s" if kind == "dy" else ""
+            unit = _joined((lb["coord_units"][j] + per if j < len(lb["coord_units"]) else "" for lb in labels), names)
+            if unit:
+                out[col] = unit
+        elif kind in ("tau", "dtau"):
+            unit = _joined((lb["force_units"][j] if j < len(lb["force_units"]) else "" for lb in labels), names)
+            if unit:
+                out[col] = unit
+        else:  # a gain, or its level's value
+            unit = _joined((lb["gain_units"].get(f"{kind[-2:]}{j + 1}", "") for lb in labels), names)
+            if unit and not kind.startswith("level"):
+                out[col] = unit
+            elif kind.startswith("level"):
+                out[col] = "-"
+    return out
+
+
+#: the style of every HTML table of the workflow (the report shows each in a frame of its own)
+TABLE_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, "Helvetica Neue", Arial, sans-serif;
+       font-size: 14px; color: #1f2933; margin: 12px; }
+h3 { font-size: 16px; margin: 0 0 6px 0; }
+p.note { color: #52606d; max-width: 70em; margin: 8px 0; }
+table.flexstudy { border-collapse: collapse; font-variant-numeric: tabular-nums; }
+table.flexstudy th, table.flexstudy td { padding: 4px 10px; border-bottom: 1px solid #d9e2ec; white-space: nowrap; }
+table.flexstudy thead th { position: sticky; top: 0; background: #f0f4f8; text-align: left; vertical-align: bottom;
+                           border-bottom: 2px solid #9fb3c8; font-weight: 600; }
+table.flexstudy th .unit { display: block; font-weight: 400; color: #52606d; font-size: 12px; }
+table.flexstudy td.num { text-align: right; }
+table.flexstudy tbody tr:nth-child(even) { background: #f8fafc; }
+table.flexstudy tbody tr:hover { background: #e6f0fa; }
+table.flexstudy td.ref, table.flexstudy th.ref { color: #7b8794; font-style: italic; }
+"""
+
+
+def _cell(v) -> tuple[str, bool]:
+    """The text of one cell and whether it is a number."""
+    if v is None or (isinstance(v, float) and not np.isfinite(v)) or (not isinstance(v, (list, tuple, np.ndarray))
+                                                                       and pd.isna(v)):
+        return "", False
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v)).lower(), False
+    if isinstance(v, (int, np.integer)):
+        return str(int(v)), True
+    if isinstance(v, (float, np.floating)):
+        return f"{v:.6g}", True
+    return str(v), False
+
+
+def to_html(df: pd.DataFrame, title: str = "", units: Mapping | None = None, note: str = "") -> str:
+    """A self-contained HTML rendering of a table (for the Snakemake report): one header per column
+    with its unit under it (``units``: ``{column: unit}``, e.g. from :func:`column_units`), numbers
+    with 6 significant digits, right-aligned, the papers' reference columns (``paper_*``) set apart,
+    and the style :data:`TABLE_CSS`; ``note`` is a paragraph under the table."""
+    from html import escape
+
+    units = dict(units or {})
+
+    def ref(col):
+        return col.startswith("paper_") or col.endswith("_paper")
+
+    head = []
+    for col in df.columns:
+        unit = units.get(col)
+        unit_html = f'<span class="unit">[{escape(unit)}]</span>' if unit else ""
+        attr = ' class="ref"' if ref(col) else ""
+        head.append(f"<th{attr}>{escape(str(col))}{unit_html}</th>")
+    rows = []
+    for row in df.itertuples(index=False):
+        cells = []
+        for col, v in zip(df.columns, row):
+            text, num = _cell(v)
+            cls = " ".join(c for c in ("num" if num else "", "ref" if ref(col) else "") if c)
+            attr = f' class="{cls}"' if cls else ""
+            cells.append(f"<td{attr}>{escape(text)}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    title_html = f"<h3>{escape(title)}</h3>\n" if title else ""
+    note_html = f'<p class="note">{escape(note)}</p>\n' if note else ""
+    return (f'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>{escape(title)}</title>\n'
+            f"<style>{TABLE_CSS}</style></head>\n<body>\n{title_html}"
+            f'<table class="flexstudy">\n<thead><tr>{"".join(head)}</tr></thead>\n<tbody>\n'
+            + "\n".join(rows) + f"\n</tbody></table>\n{note_html}</body></html>\n")
