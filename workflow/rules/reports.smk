@@ -42,7 +42,7 @@ for _sid in TABLE_STUDIES:
                     f"results/tables/{name}.html",
                     caption=caption_file(f"table_{name}", table_caption(
                         name, spec, _sid, paper_item(name, spec), STUDIES[_sid].get("reference"),
-                        _table_case(_sid, spec))),
+                        _table_case(_sid, spec), arm_labels(ARMS[_sid]))),
                     category=_sid,
                     subcategory="Tables",
                     labels=_item_labels(_sid, name, spec, _table_case(_sid, spec), "html", "tables"),
@@ -74,7 +74,7 @@ for _sid in FIGURE_STUDIES:
                 report(
                     f"results/figures/{name}.png",
                     caption=caption_file(f"figure_{name}", figure_caption(
-                        name, spec, _sid, paper_item(name, spec), ", ".join(spec["cases"]))),
+                        name, spec, _sid, paper_item(name, spec), ", ".join(spec["cases"]), arm_labels(ARMS[_sid]))),
                     category=_sid,
                     subcategory="Figures",
                     labels=_item_labels(_sid, name, spec, ", ".join(spec["cases"]), "png", "figures"),

@@ -23,11 +23,11 @@ ORDER_LABEL = "no."
 TABLE_TEXT = {
     "modal_constants": "the modal constants of the assumed mode(s): beta_i l (-), X_tip (-), C (m), D (m^2), "
                        "the modal mass m (m) and stiffness k* (1/m^3)",
-    "first_iteration": "the nine trials of the first L9 iteration: the trial gains (the arm's gain units), "
+    "first_iteration": "the nine trials of the first L9 iteration: the trial gains ({gains}), "
                        "\\|rho\\|max (-) of each closed loop and its signal-to-noise ratio SNR (dB) against the target rho_d",
-    "levels_after_first": "the three levels of every gain after the first iteration (the arm's gain units)",
+    "levels_after_first": "the three levels of every gain after the first iteration ({gains})",
     "snr_history": "the best mean SNR per factor and iteration (dB)",
-    "gains": "the designed PD gains per Omega (the arm's gain units) and \\|rho\\|max (-) of the designed loop "
+    "gains": "the designed PD gains per Omega ({gains}) and \\|rho\\|max (-) of the designed loop "
              "against the target rho_d",
     "uncontrolled": "the moduli of the Floquet multipliers of the uncontrolled arm per Omega (-), and their "
                     "product against Liouville's formula",
@@ -36,14 +36,14 @@ TABLE_TEXT = {
 #: figure kind -> what it shows, with units
 FIGURE_TEXT = {
     "mean_snr": "the mean SNR (dB) of each level of each gain in the first Taguchi iteration",
-    "periodic": "the periodic perturbations y_i of the forced closed loop over one period T = 2 pi/Omega (s), "
-                "each in its coordinate's unit (rad or m), with the designed gains",
+    "periodic": "the periodic perturbations y_i of the forced closed loop over one period T = 2 pi/Omega "
+                "(time in s; {coords}), with the designed gains",
     "tip_path": "the motion of the operating point E (x_E, y_E in m) over one period, the flexible arm against "
                 "the rigid one",
-    "torque": "the actuator forces and torques (N, N m) over one period, the flexible arm against the rigid one",
+    "torque": "the actuator forces and torques ({forces}) over one period, the flexible arm against the rigid one",
     "convergence": "\\|rho\\|max (-) of the designs per Taguchi iteration against the target rho_d",
     "transient": "the transient response of the homogeneous closed loop from the configured initial state over "
-                 "several periods (s), each coordinate in its unit (rad or m)",
+                 "several periods (time in s; {coords})",
 }
 
 _ROMAN = {"I": 1, "V": 5, "X": 10, "L": 50, "C": 100}
@@ -92,12 +92,25 @@ def _rst(text: str) -> str:
     return str(text).replace("*", "\\*").replace("`", "\\`").replace("|", "\\|")
 
 
+def _units(text: str, labels: Mapping | None) -> str:
+    """``text`` with ``{gains}``, ``{coords}`` and ``{forces}`` replaced by the arm's units
+    (:func:`flexstudy.report.plots.labels.arm_labels`), or by words where no arm is given."""
+    if not labels:
+        return text.format(gains="in the arm's gain units", coords="each coordinate in its unit",
+                           forces="in the arm's force units")
+    gains = ", ".join(f"{g} in {u}" for g, u in labels.get("gain_units", {}).items())
+    coords = ", ".join(f"y{i + 1} in {u}" for i, u in enumerate(labels.get("coord_units", [])))
+    forces = ", ".join(f"{i + 1}: {u}" for i, u in enumerate(labels.get("force_units", [])))
+    return text.format(gains=gains, coords=coords, forces="actuator " + forces if forces else "")
+
+
 def _what(spec: Mapping, name: str, item: str) -> str:
     caption = str(spec.get("caption") or "").strip()
     return _rst(caption) if caption else _rst(item or name)
 
 
-def table_caption(name: str, spec: Mapping, study: str, item: str, paper: str | None, cases: str = "") -> str:
+def table_caption(name: str, spec: Mapping, study: str, item: str, paper: str | None, cases: str = "",
+                  labels: Mapping | None = None) -> str:
     """The caption (reStructuredText) of a configured table of a study.
 
     Parameters
@@ -110,10 +123,12 @@ def table_caption(name: str, spec: Mapping, study: str, item: str, paper: str | 
         The study's ``reference`` (the paper whose printed values are the ``paper_*`` columns).
     cases : str
         The case(s) it reads.
+    labels : mapping, optional
+        :func:`flexstudy.report.plots.labels.arm_labels` of the study's arm (the units named).
     """
     kind = spec.get("kind", "")
     parts = [f"**{_what(spec, name, item)}** (study ``{study}``{', case ' + _rst(cases) if cases else ''})."]
-    parts.append(f"Compares {TABLE_TEXT.get(kind, _rst(kind.replace('_', ' ')))}.")
+    parts.append(f"Compares {_units(TABLE_TEXT.get(kind, _rst(kind.replace('_', ' '))), labels)}.")
     if paper:
         parts.append(f"Ours beside the values paper ``{paper}`` prints (columns ``paper_*``, reference only) and the "
                      "deviation (``rel_dev_*``: ours / printed - 1; ``diff_*``: ours - printed, in the column's unit).")
@@ -122,11 +137,12 @@ def table_caption(name: str, spec: Mapping, study: str, item: str, paper: str | 
     return "\n".join(parts) + "\n"
 
 
-def figure_caption(name: str, spec: Mapping, study: str, item: str, cases: str = "") -> str:
+def figure_caption(name: str, spec: Mapping, study: str, item: str, cases: str = "",
+                   labels: Mapping | None = None) -> str:
     """The caption (reStructuredText) of a configured figure of a study (see :func:`table_caption`)."""
     kind = spec.get("kind", "")
     parts = [f"**{_what(spec, name, item)}** (study ``{study}``{', case ' + _rst(cases) if cases else ''})."]
-    parts.append(f"Shows {FIGURE_TEXT.get(kind, _rst(kind.replace('_', ' ')))}; the panel titles give Omega (rad/s) "
-                 "and the gains of each case.")
+    parts.append(f"Shows {_units(FIGURE_TEXT.get(kind, _rst(kind.replace('_', ' '))), labels)}; the titles name the case(s) "
+                 "(Omega in rad/s).")
     parts.append(f"Drawn from the stage tables only (``results/figures/{name}.png``).")
     return "\n".join(parts) + "\n"
