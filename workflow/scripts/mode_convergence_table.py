@@ -2,9 +2,9 @@
 
 import pandas as pd
 
-from flexstudy.response.fidelity import fig_mode_convergence
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.report.plots import save
+from flexstudy.report.plots.fidelity import fig_mode_convergence
 from flexstudy.report.tables import column_units, to_html, to_markdown
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)

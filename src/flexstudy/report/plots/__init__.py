@@ -19,6 +19,8 @@ module / function                 figures
   :func:`fig_stability_map`       :math:`|\\rho|_{\\max}` over a gain grid
   :func:`fig_case_stability`      the same with one case's marks (Taguchi path, gains)
   :func:`fig_omega_sweep`         :math:`|\\rho|_{\\max}` versus :math:`\\Omega`
+:mod:`.fidelity`                  model fidelity
+  :func:`fig_mode_convergence`    convergence in the number of assumed modes
 :mod:`.design`                    deployable designs (gain schedule, robustness, fastest decay)
   :func:`fig_schedule`            gains scheduled over :math:`\\Omega`
   :func:`fig_robustness`          :math:`|\\rho|_{\\max}` on arms with uncertain parameters
