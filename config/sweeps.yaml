@@ -8,7 +8,7 @@ sweeps:
   # what gains, torques and deflections: 13 x 11 x 6 = 858 points, each with the design nearest to the
   # reference gains and the fastest decay of the gain box
   single_link_length_payload:
-    arm: config/arms/single_link.yaml
+    arm: config/arms/single_link_stiffened.yaml
     axes:
       length: {range: [0.6, 1.2], points: 13}        # m
       payload_mass: {range: [0.0, 0.5], points: 11}  # kg
@@ -89,7 +89,7 @@ sweeps:
   # (c) which uncertain parameters matter most for the stability of the paper's 10 pi design: Sobol'
   # indices from Saltelli's design, N = 256 (256 x 7 = 1792 arms)
   single_link_10pi_sensitivity:
-    arm: config/arms/single_link.yaml
+    arm: config/arms/single_link_stiffened.yaml
     omega_over_pi: 10
     axes:
       youngs_modulus: {relative: 0.1}   # E +-10 %

@@ -33,13 +33,20 @@ NEW = ["rr_rigid_flexible", "rr_two_flexible"]
 
 @pytest.fixture(scope="module")
 def arms():
-    """Every chain arm file of the repository and the two hand-written references."""
+    """Every chain arm file of the repository and the two hand-written references, without model options
+    (:func:`_data`)."""
     names = [c for c, _ in PAIRS] + [h for _, h in PAIRS] + NEW
-    return {n: flexstudy.load_arm(ARMS / f"{n}.yaml") for n in names}
+    return {n: arm_from_dict(_data(n), str(ARMS / f"{n}.yaml")) for n in names}
 
 
 def _data(name):
-    return read_yaml(ARMS / f"{name}.yaml")
+    """The arm file's content without the bodies' model options: the derivation checks below compare with
+    energies and formulas that have no axial shortening (u = 0).  The options are checked on their own
+    (test_single_link_options_equal_the_hand_written_options, test_spinning_beam_southwell_coefficient)."""
+    data = read_yaml(ARMS / f"{name}.yaml")
+    for link in data.get("chain", []):
+        link["body"].pop("options", None)
+    return data
 
 
 def _rel(a, b):

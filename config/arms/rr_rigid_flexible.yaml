@@ -23,6 +23,8 @@ chain:
       youngs_modulus: 7.0e10    # E, N/m^2 (aluminium)
       second_moment: 5.625e-11  # I = b h^3 / 12 = 0.025 * 0.003^3 / 12, m^4 (bending in the arm's plane)
       modes: {count: 2}         # exact roots of cos(b) cosh(b) = -1
+      options: {geometric_stiffness: true}   # axial-force stiffening (not in the papers' model)
+      yield_strength: 2.4e8     # Pa, aluminium 6061-T6 (validity: peak root stress over it)
       hub: {mass: 0.3, inertia: 2.0e-4}   # elbow motor: kg at the elbow, kg m^2 about it
       payload: {mass: 0.05, inertia: 1.0e-5}   # m_E kg, rotary inertia kg m^2 about E
 motion:

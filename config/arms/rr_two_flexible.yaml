@@ -19,6 +19,8 @@ chain:
       youngs_modulus: 7.0e10    # E, N/m^2
       second_moment: 4.1667e-10 # I = 0.040 * 0.005^3 / 12, m^4: EI = 29 N m^2
       modes: {count: 2}
+      options: {geometric_stiffness: true}   # axial-force stiffening (not in the papers' model)
+      yield_strength: 2.4e8     # Pa, aluminium 6061-T6 (validity: peak root stress over it)
       hub: {inertia: 2.0e-3}    # kg m^2: shoulder motor and gearbox, reflected
   - joint: {name: q_a2, type: revolute, drag: 0.01}  # elbow, alpha2 N m s/rad
     body:
@@ -29,6 +31,8 @@ chain:
       youngs_modulus: 7.0e10    # E, N/m^2
       second_moment: 5.625e-11  # I = 0.025 * 0.003^3 / 12, m^4: EI = 3.9 N m^2
       modes: {count: 2}
+      options: {geometric_stiffness: true}   # axial-force stiffening (not in the papers' model)
+      yield_strength: 2.4e8     # Pa, aluminium 6061-T6 (validity: peak root stress over it)
       hub: {mass: 0.4, inertia: 3.0e-4}   # elbow motor at the tip of link 1: kg, kg m^2
       payload: {mass: 0.05, inertia: 5.0e-6}   # m_E kg, kg m^2 about E
 motion:

@@ -1,5 +1,6 @@
 # Worked example (not in either paper): a shorter steel single-link arm with a heavier payload
-# and a smaller swing. beta_l is omitted, so the exact roots of cos(b) cosh(b) = -1 are used.
+# and a smaller swing. beta_l is omitted, so the exact roots of cos(b) cosh(b) = -1 are used.  Beyond
+# the papers' model, the axial force of the rigid motion stiffens the link (options.geometric_stiffness).
 name: steel_single_link
 description: Steel flat bar 0.6 m x 20 mm x 5 mm, 0.2 kg payload, quarter-turn swing
 model: single_link
@@ -13,6 +14,9 @@ parameters:
   payload_mass: 0.2         # m_E, kg
   drag: 0.02                # alpha, N m s/rad
   gravity: 9.81             # g, m/s^2
+  yield_strength: 2.35e8    # Pa, structural steel S235 (validity: peak root stress over it)
+options:
+  geometric_stiffness: true # centrifugal and tangential-gravity stiffening (not in the papers' model)
 modes:
   count: 1                  # beta_l omitted: exact root 1.8751040687...
 motion:

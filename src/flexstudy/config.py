@@ -207,6 +207,9 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
     """
     schema = json.loads(_schema_path(root).read_text(encoding="utf-8"))
     validate(config, schema, source)
+    from .validity import resolve_thresholds
+
+    resolve_thresholds(config.get("validity"), f"{source}: validity")
     arms = {}
     table_names, figure_names = {}, {}
     for sid, study in config.get("studies", {}).items():

@@ -22,7 +22,7 @@ for name, spec in sw.readings.items():
     sub = df[df["analysis"] == spec["analysis"]]
     col = next(a.column for a in sw.axes if spec["largest"] in (a.name, a.column))
     others = [c for c in cols if c != col and sub[c].nunique() > 1]
-    tab = largest_feasible(sub, col, others, spec.get("limits"))
+    tab = largest_feasible(sub, col, others, spec.get("limits"), bool(spec.get("include_invalid", False)))
     write_parquet(tab, next(outs), metadata={"sweep": sw.name, "reading": spec}, allow_null=tuple(tab.columns))
     head = f"{spec.get('caption', name)}\n\n"
     write_text(head + tab.to_markdown(index=False, floatfmt=".6g") + "\n", next(outs))
@@ -33,6 +33,7 @@ for (name, spec), path in zip(sm.params.figures.items(), sm.output.figures):
         sub = sub[sub[k] == v]
     fig = fig_sweep_heatmap(sub, spec["x"], spec["y"], spec["color"], spec.get("facet"),
                             title=spec.get("caption", f"{sw.name}: {spec['analysis']}"),
-                            log_color=bool(spec.get("log_color", False)))
+                            log_color=bool(spec.get("log_color", False)),
+                            include_invalid=bool(spec.get("include_invalid", False)))
     save(fig, path)
 log.info("summary:\n%s", summ.to_string())

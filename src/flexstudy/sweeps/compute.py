@@ -60,6 +60,7 @@ from ..engine.armbatch import SampledArmsSystem
 from .spec import (ANALYSES, Sweep, arm_data_at, code_fingerprint, point_key, point_omega, point_target,
                      sweep_points)
 from ..design.targets import decay_rate, resolve_target
+from ..validity import COLUMNS as VALIDITY_COLUMNS, NULLABLE as VALIDITY_NULLABLE, resolve_thresholds, validity_measures
 
 __all__ = ["NULLABLE", "nearest_design", "compute_points", "compute_block", "DESIGN_DEFAULTS", "FASTEST_DEFAULTS", "EFFORT_DEFAULTS",
            "ENGINE_DEFAULTS", "read_store", "write_store"]
@@ -75,7 +76,7 @@ _FD = 1e-6
 #: columns that may hold nulls (not applicable to the row's analysis, or no target / no periodic response)
 NULLABLE = ("rho_d", "decay_rate_d", "distance_ln", "rho_min", "decay_rate_min", "peak_tip_deflection",
             "peak_tip_error", "periodicity_residual", *[f"peak_force{j}" for j in range(1, 9)],
-            *[f"peak_force_error{j}" for j in range(1, 9)])
+            *[f"peak_force_error{j}" for j in range(1, 9)], *VALIDITY_NULLABLE)
 #: the fastest-decay search treats |rho|max below _RESOLUTION x the engine's tol as equal (not resolved)
 _RESOLUTION = 100.0
 
@@ -435,6 +436,7 @@ def _efforts(arm, omega, gains, spec):
     out["peak_tip_deflection"] = float(np.max(np.abs(inv["w_E"])))
     out["peak_tip_error"] = float(np.max(inv["d_e"]))
     out["periodicity_residual"] = float(resp.periodicity_residual)
+    out["_elastic"] = resp.y[:, arm.n_actuated:]
     return out, ""
 
 
@@ -530,6 +532,8 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
         logger.info("Omega/pi = %.6g: %d points, %d engine calls", omega / math.pi, len(grp), eng.calls)
     eff = sw.efforts
     n_act = None
+    thresholds = resolve_thresholds(sw.validity, f"sweeps.{sw.name}.validity")
+    stiffness = {}  # K_ee(t) depends on the arm and Omega only
     for an, rows_an in out.items():
         for r in rows_an:
             arm, gains = r.pop("_arm"), r.pop("_gains")
@@ -540,10 +544,17 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
                 r[f"peak_force{j + 1}"] = np.nan
                 r[f"peak_force_error{j + 1}"] = np.nan
             r.update(peak_tip_deflection=np.nan, peak_tip_error=np.nan, periodicity_residual=np.nan)
+            elastic = vals.pop("_elastic") if vals else None
             if vals:
                 r.update(vals)
             elif why:
                 r["reason"] = (r["reason"] + "; " if r["reason"] else "") + f"no periodic response: {why}"
+            skey = (id(arm), r["omega"])
+            if skey not in stiffness:
+                m = validity_measures(arm, r["omega"])
+                stiffness[skey] = (arm, (m["k_ee_min"], m["k_ee_negative_fraction"]))  # the arm keeps its id
+            v = validity_measures(arm, r["omega"], elastic, thresholds, stiffness[skey][1])
+            r.update({k: (np.nan if v[k] is None else v[k]) for k in VALIDITY_COLUMNS})
     return {an: pd.DataFrame(rows_an) for an, rows_an in out.items()}
 
 

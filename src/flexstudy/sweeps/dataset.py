@@ -15,7 +15,8 @@ import pandas as pd
 
 from ..errors import ConfigError
 
-__all__ = ["read_dataset", "read_files", "remove_stale", "sort_rows", "summary_table", "largest_feasible", "sobol_indices"]
+__all__ = ["read_dataset", "read_files", "remove_stale", "sort_rows", "feasible", "summary_table", "largest_feasible",
+           "sobol_indices"]
 
 
 def read_dataset(path, analysis: str | None = None) -> pd.DataFrame:
@@ -60,9 +61,20 @@ def sort_rows(df: pd.DataFrame) -> pd.DataFrame:
     return df.sort_values(keys, kind="stable").reset_index(drop=True)
 
 
+def feasible(df: pd.DataFrame, include_invalid: bool = False) -> pd.Series:
+    """Which rows are feasible: converged (the design met its target, the evaluated gains are stable) and, unless
+    ``include_invalid``, inside the model's validity (``valid``, :mod:`flexstudy.validity`; a dataset without
+    the column counts every row as valid)."""
+    ok = df["converged"].astype(bool)
+    if not include_invalid and "valid" in df.columns:
+        ok = ok & df["valid"].astype(bool)
+    return ok
+
+
 def summary_table(df: pd.DataFrame, axes) -> pd.DataFrame:
-    """Per analysis (and Omega, if an axis): points, converged share, ranges of the gains, |rho|max and sigma,
-    the largest Liouville and periodicity residuals."""
+    """Per analysis (and Omega, if an axis): points, converged share, how many converged points lie outside the
+    model's validity (``invalid``) and how many are feasible (converged and valid), ranges of the gains,
+    |rho|max and sigma of the converged points, the largest Liouville and periodicity residuals."""
     by = ["analysis"] + (["omega_over_pi"] if "omega_over_pi" in axes else [])
     rows = []
     gains = [c for c in df.columns if c[:2] in ("kp", "kd") and c[2:].isdigit()]
@@ -71,6 +83,8 @@ def summary_table(df: pd.DataFrame, axes) -> pd.DataFrame:
         row = dict(zip(by, key))
         ok = g[g["converged"]]
         row.update(points=int(len(g)), converged=int(len(ok)), converged_share=float(len(ok) / len(g)))
+        if "valid" in g.columns:
+            row.update(invalid=int((~ok["valid"].astype(bool)).sum()), feasible=int(feasible(g).sum()))
         for c in gains + ["rho_max", "decay_rate"]:
             row[f"{c}_min"] = float(ok[c].min()) if len(ok) else math.nan
             row[f"{c}_max"] = float(ok[c].max()) if len(ok) else math.nan
@@ -83,17 +97,19 @@ def summary_table(df: pd.DataFrame, axes) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def largest_feasible(df: pd.DataFrame, axis: str, others, limits: dict | None = None) -> pd.DataFrame:
+def largest_feasible(df: pd.DataFrame, axis: str, others, limits: dict | None = None,
+                     include_invalid: bool = False) -> pd.DataFrame:
     """Per combination of the ``others`` axes: the largest value of ``axis`` up to which every point is feasible.
 
     A point is feasible when it converged (the design met its target, or the evaluated gains are
-    stable) and every column of ``limits`` is at most its bound.  ``largest`` is the largest value
+    stable), lies inside the model's validity (:func:`feasible`; ``include_invalid`` drops this
+    condition) and every column of ``limits`` is at most its bound.  ``largest`` is the largest value
     of ``axis`` such that every point at or below it is feasible (NaN when the smallest already is
     not), ``first_infeasible`` the smallest value that is not (NaN when none), ``feasible_points``
     and ``points`` the counts.
     """
     limits = limits or {}
-    feas = df["converged"].astype(bool).copy()
+    feas = feasible(df, include_invalid).copy()
     for col, bound in limits.items():
         if col not in df.columns:
             raise ConfigError(f"readings.limits: expected a column of the dataset {sorted(df.columns)}; got {col!r}")

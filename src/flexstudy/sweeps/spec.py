@@ -44,6 +44,7 @@ import pandas as pd
 from ..models.arms import arm_file_path, read_yaml
 from ..errors import ConfigError
 from ..design.targets import resolve_target
+from ..validity import resolve_thresholds
 
 __all__ = ["Axis", "Sweep", "resolve_sweep", "sweep_points", "sweep_blocks", "point_key", "arm_data_at",
            "code_fingerprint", "POINT_LIMIT", "ANALYSES", "column_name"]
@@ -149,6 +150,8 @@ class Sweep:
     allow_large: bool = False
     figures: dict = field(default_factory=dict)
     readings: dict = field(default_factory=dict)
+    #: validity thresholds (``validity``: :func:`flexstudy.validity.resolve_thresholds`)
+    validity: dict = field(default_factory=dict)
     sensitivity: dict | None = None
     source: str = "<config>"
     #: Omega (rad/s) of a sweep without an Omega axis
@@ -171,7 +174,8 @@ class Sweep:
     def settings(self) -> dict:
         """Everything besides the point that determines a point's results (part of its key)."""
         engine = {k: v for k, v in self.engine.items() if k != "specialise"}  # equal results either way
-        return {"analyses": self.analyses, "target": self.target, "efforts": self.efforts, "engine": engine}
+        return {"analyses": self.analyses, "target": self.target, "efforts": self.efforts, "engine": engine,
+                "validity": self.validity}
 
 
 def _num_list(v, where):
@@ -353,7 +357,8 @@ def resolve_sweep(name: str, spec: dict, source: str = "<config>", root=".", che
                efforts=dict(spec.get("efforts", {})), engine=dict(spec.get("engine", {})),
                tiles=dict(spec.get("block", {})), allow_large=bool(spec.get("allow_large", False)),
                figures=copy.deepcopy(spec.get("figures", {})), readings=copy.deepcopy(spec.get("readings", {})),
-               sensitivity=copy.deepcopy(spec.get("sensitivity")), source=source, arm_path=str(arm_path))
+               sensitivity=copy.deepcopy(spec.get("sensitivity")), source=source, arm_path=str(arm_path),
+               validity=resolve_thresholds(spec.get("validity"), f"{source}: {where}.validity"))
     if "omega" not in roles:
         sw.fixed_omega = math.pi * float(spec["omega_over_pi"]) if "omega_over_pi" in spec else float(spec["omega"])
     for key in sw.tiles:

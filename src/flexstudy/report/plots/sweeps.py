@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from ...sweeps.dataset import feasible
 from .style import style_context
 
 
@@ -33,19 +34,25 @@ def _edges(v):
 
 
 def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = None,
-                      title: str = "", log_color: bool = False, sigma: str | None = "decay_rate_min") -> Figure:
-    """One panel per value of ``facet``: ``color`` over the (x, y) grid of converged points; infeasible
-    (not converged) cells hatched grey, the feasibility boundary drawn black, sigma contours white.
+                      title: str = "", log_color: bool = False, sigma: str | None = "decay_rate_min",
+                      include_invalid: bool = False) -> Figure:
+    """One panel per value of ``facet``: ``color`` over the (x, y) grid of feasible points; cells that did not
+    converge grey, converged cells outside the model's validity (``valid`` false) grey and hatched (coloured
+    when ``include_invalid``), the feasibility boundary drawn black, sigma contours white.
 
     ``df`` holds one analysis and exactly one row per (facet, x, y) cell.
     """
+    from matplotlib.patches import Rectangle
+
+    df = df.assign(_feasible=feasible(df, include_invalid).astype(float),
+                   _invalid=(df["converged"].astype(bool) & ~feasible(df, False)).astype(float))
     facets = sorted(df[facet].unique()) if facet else [None]
     n = len(facets)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
     fig = Figure(figsize=(3.6 * cols + 0.8, 3.0 * rows + 0.9))
     axs = fig.subplots(rows, cols, squeeze=False)
-    ok_all = df[df["converged"].astype(bool)][color].to_numpy(dtype=float)
+    ok_all = df[df["_feasible"] > 0.5][color].to_numpy(dtype=float)
     ok_all = ok_all[np.isfinite(ok_all)]
     if log_color:
         ok_all = ok_all[ok_all > 0]
@@ -59,13 +66,17 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
         sub = df if fv is None else df[df[facet] == fv]
         xs, ys = np.sort(sub[x].unique()), np.sort(sub[y].unique())
         piv = sub.pivot_table(index=y, columns=x, values=color, aggfunc="first").reindex(index=ys, columns=xs)
-        conv = sub.pivot_table(index=y, columns=x, values="converged", aggfunc="first").reindex(index=ys, columns=xs)
+        conv = sub.pivot_table(index=y, columns=x, values="_feasible", aggfunc="first").reindex(index=ys, columns=xs)
+        inv = sub.pivot_table(index=y, columns=x, values="_invalid", aggfunc="first").reindex(index=ys, columns=xs)
         C = piv.to_numpy(dtype=float)
         F = conv.to_numpy(dtype=float)
         Cm = np.ma.masked_where(~(F > 0.5) | ~np.isfinite(C), C)
-        ax.pcolormesh(_edges(xs), _edges(ys), np.where(F > 0.5, np.nan, 1.0), cmap="Greys", vmin=0, vmax=3,
-                      shading="flat")
-        mesh = ax.pcolormesh(_edges(xs), _edges(ys), Cm, cmap="viridis", norm=norm, shading="flat")
+        ex, ey = _edges(xs), _edges(ys)
+        ax.pcolormesh(ex, ey, np.where(F > 0.5, np.nan, 1.0), cmap="Greys", vmin=0, vmax=3, shading="flat")
+        mesh = ax.pcolormesh(ex, ey, Cm, cmap="viridis", norm=norm, shading="flat")
+        for i, j in zip(*np.nonzero(inv.to_numpy(dtype=float) > 0.5)):
+            ax.add_patch(Rectangle((ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], fill=False, hatch="////",
+                                   edgecolor="0.45", linewidth=0.0))
         if xs.size > 1 and ys.size > 1:
             if np.any(F > 0.5) and np.any(F < 0.5):
                 ax.contour(xs, ys, F, levels=[0.5], colors="k", linewidths=1.4)
@@ -84,7 +95,10 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
     if mesh is not None:
         cb = fig.colorbar(mesh, ax=axs.ravel().tolist(), shrink=0.9)
         cb.set_label(_label(color))
-    note = "grey: target not met / unstable; black line: feasibility boundary"
+    n_inv = int(df["_invalid"].sum())
+    note = ("grey: target not met / unstable; hatched: outside the model's validity "
+            f"({n_inv} point{'s' if n_inv != 1 else ''}{', coloured' if include_invalid else ''}); "
+            "black line: feasibility boundary")
     if sigma:
         note += f"; white: {_label(sigma)} contours"
     fig.suptitle(f"{title}\n{note}" if title else note, fontsize=9)
@@ -113,11 +127,13 @@ def _sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
 
 
 def fig_sweep_heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = None, title: str = "",
-                      log_color: bool = False, sigma: str | None = "decay_rate_min") -> Figure:
-    """One panel per value of ``facet``: ``color`` over the (x, y) grid of converged points; cells that did not
-    converge grey, the feasibility boundary black, contours of ``sigma`` white (one row per cell of ``df``)."""
+                      log_color: bool = False, sigma: str | None = "decay_rate_min",
+                      include_invalid: bool = False) -> Figure:
+    """One panel per value of ``facet``: ``color`` over the (x, y) grid of feasible points; cells that did not
+    converge grey, converged cells outside the model's validity grey and hatched (infeasible unless
+    ``include_invalid``), the feasibility boundary black, contours of ``sigma`` white (one row per cell of ``df``)."""
     with style_context():
-        return _heatmap(df, x, y, color, facet, title, log_color, sigma)
+        return _heatmap(df, x, y, color, facet, title, log_color, sigma, include_invalid)
 
 
 def fig_sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
