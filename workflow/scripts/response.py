@@ -6,6 +6,7 @@ homogeneous loop where a case configures one.  One Parquet file per stage and ca
 from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
 from flexstudy.design.study import floquet_table, gains_from_table, inverse_table, periodic_table, transient_table
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE, validity_of_table
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -25,8 +26,11 @@ for j, c in enumerate(sm.params.cases):
     write_parquet(table, sm.output.floquet[j], metadata={**base, "controllers": controllers})
 
     periodic, meta = periodic_table(arm, c["omega"], gains)
-    log.info("%s: periodic response: %s", c["case"], meta)
-    write_parquet(periodic, sm.output.periodic[j], metadata={"arm": arm.name, "case": c["case"], **meta})
+    validity = validity_of_table(arm, c["omega"], periodic, sm.config.get("validity"))
+    periodic = periodic.assign(**validity)
+    log.info("%s: periodic response: %s; validity: %s", c["case"], meta, validity)
+    write_parquet(periodic, sm.output.periodic[j], metadata={"arm": arm.name, "case": c["case"], **meta},
+                  allow_null=VALIDITY_NULLABLE)
 
     inverse = inverse_table(arm, c["omega"], periodic)
     log.info("%s: max position error d_e = %.6g m", c["case"], inverse["d_e"].max())

@@ -6,6 +6,7 @@ from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
 from flexstudy.design.robustness import robustness_case
 from flexstudy.design.study import gains_from_table
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE, with_stiffness_validity
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -15,7 +16,9 @@ for (cid, c), gpath, out in zip(sm.params.cases.items(), sm.input.gains, sm.outp
     log.info("case %s: Omega = %.10g rad/s, rho_d = %g, %d samples", cid, c["omega"], c["rho_d"], c["robustness"]["samples"])
     res = robustness_case(arm, c["omega"], c["rho_d"], c["robustness"], gains_from_table(read_parquet(gpath), arm.gain_names),
                           paper=c["paper"], tol=c["tolerance"], logger=log)
-    write_parquet(res["samples"], out, metadata={"arm": arm.name, "case": cid, "robustness": c["robustness"]})
+    samples = with_stiffness_validity(res["samples"], arm, c["omega"], sm.config.get("validity"))
+    write_parquet(samples, out, metadata={"arm": arm.name, "case": cid, "robustness": c["robustness"]},
+                  allow_null=VALIDITY_NULLABLE)
     summaries.append(res["summary"].assign(case=cid))
     if res["sweep"] is not None:
         sweeps.append(res["sweep"].assign(case=cid))

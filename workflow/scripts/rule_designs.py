@@ -8,6 +8,7 @@ from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
 from flexstudy.design.schedule import rule_schedule
 from flexstudy.design.study import gains_from_table
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE, with_validity
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -32,7 +33,8 @@ for cid, path in zip(sm.params.cases, sm.input.gains):
     row["distance_ln_paper"] = (float(np.linalg.norm(np.log([paper[g] for g in arm.gain_names]) - ref))
                                 if paper else None)
     rows.append(row)
-df = pd.DataFrame(rows)
+df = with_validity(pd.DataFrame(rows), arm, sm.config.get("validity"))
 write_parquet(df, sm.output[0], metadata={"arm": arm.name, "rule": rule},
-              allow_null=tuple(c for c in df.columns if c.endswith("_paper")))
+              allow_null=(*[c for c in df.columns if c.endswith("_paper")], *VALIDITY_NULLABLE,
+                          "periodicity_residual"))
 log.info("the rule's designs at the cases:\n%s", df.to_string())

@@ -4,6 +4,7 @@ from flexstudy import load_arm
 from flexstudy.io import read_parquet, setup_logging, write_parquet
 from flexstudy.design.schedule import gain_schedule, rule_schedule
 from flexstudy.design.study import gains_from_table
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE, with_validity
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -22,7 +23,8 @@ if s.get("rule"):  # every Omega on its own: the design nearest to the reference
 else:
     df = gain_schedule(arm, s["omega"], s["rho_d"], s["levels"], iterations=s["iterations"], tol=s["tolerance"],
                        max_newton=s["max_newton"], refine=s["refine"], cases=cases, logger=log)
+df = with_validity(df, arm, sm.config.get("validity"))
 log.info("%d of %d points meet the target; largest Liouville residual %.2e", int(df["converged"].sum()), len(df),
          df["liouville_residual"].max())
-write_parquet(df, sm.output[0], allow_null=("distance_ln",), metadata={"arm": arm.name, "target": s["target"], "target_value": s["target_value"],
+write_parquet(df, sm.output[0], allow_null=("distance_ln", *VALIDITY_NULLABLE, "periodicity_residual"), metadata={"arm": arm.name, "target": s["target"], "target_value": s["target_value"],
                                           "tolerance": s["tolerance"]})
