@@ -202,3 +202,41 @@ def test_invalid_points_are_infeasible_in_readings_and_summaries():
     assert largest_feasible(df, "length", [], include_invalid=True)["largest_length"].iloc[0] == 1.0
     s = summary_table(df, ["length", "omega_over_pi"]).iloc[0]
     assert (s["converged"], s["invalid"], s["feasible"]) == (3, 1, 2)
+
+
+def test_design_rows_get_validity_from_a_grid_independent_response():
+    """with_validity on design rows: the 201-point peaks agree with a 1601-point response to 1e-3
+    (the peak of a smooth periodic signal sampled on a grid of h is low by O(h^2)); an unstable row
+    (no damping on the hub) is judged on K_ee alone with null deflection, stress and residual."""
+    from flexstudy.response.periodic import periodic_response
+    from flexstudy.validity import validity_of_response, with_validity
+
+    d = read_yaml(ARMS / "single_link.yaml")
+    d["parameters"]["drag"] = 0.0
+    arm = arm_from_dict(d, "x")
+    omega = 6 * math.pi
+    df = pd.DataFrame({"case": ["a", "b"], "omega": [omega, omega], "kp1": [22.2666, 5.0], "kd1": [6.7208, 0.0]})
+    out = with_validity(df, arm)
+    fine = validity_of_response(arm, omega, periodic_response(arm, omega, {"kp1": 22.2666, "kd1": 6.7208},
+                                                              points=1601, substeps=8))
+    for c in ("peak_deflection_ratio", "peak_root_stress"):
+        assert out[c].iloc[0] == pytest.approx(fine[c], rel=1e-3)
+    assert out["periodicity_residual"].iloc[0] < 1e-10
+    assert out["valid"].tolist() == [True, True] and out["invalid_reason"].tolist() == ["", ""]
+    assert out[["peak_deflection_ratio", "peak_root_stress", "periodicity_residual"]].iloc[1].isna().all()
+
+
+def test_sampled_arms_get_their_own_k_ee():
+    """with_stiffness_validity: K_ee min of each sampled arm is EI k11 - ((pi/2) Omega)^2 m_ee of its E."""
+    from flexstudy.validity import with_stiffness_validity
+
+    d = _point(False)
+    arm = arm_from_dict(d, "point")
+    df = pd.DataFrame({"controller": "designed", "youngs_modulus": [5e10, 7.11e10, 2e11]})
+    out = with_stiffness_validity(df, arm, OMEGA)
+    eik, mee, *_ = _closed_form(d)
+    amp = d["motion"][0]["amplitude"] * OMEGA
+    want = eik * df["youngs_modulus"] / d["parameters"]["youngs_modulus"] - amp**2 * mee
+    np.testing.assert_allclose(out["k_ee_min"], want, rtol=1e-9)
+    assert out["valid"].tolist() == [bool(w > 0) for w in want] == [False, False, True]
+    assert out["peak_deflection_ratio"].isna().all()

@@ -6,6 +6,7 @@ from pathlib import Path
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.report.papers.reference import PAPERS
 from flexstudy.report.tables import build_table, to_html, to_markdown
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -33,6 +34,7 @@ for name, p in sm.params.tables.items():
     log.info("%s:\n%s", name, table.to_string())
     caption = spec.get("caption", name)
     write_parquet(table, outputs[f"{name}.parquet"],
-                  metadata={"study": p["study"], "kind": spec["kind"], "reference": p["reference"]})
+                  metadata={"study": p["study"], "kind": spec["kind"], "reference": p["reference"]},
+                  allow_null=(*VALIDITY_NULLABLE, "periodicity_residual"))
     write_text(to_markdown(table, caption), outputs[f"{name}.md"])
     write_text(to_html(table, caption), outputs[f"{name}.html"])
