@@ -97,7 +97,7 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
         cb.set_label(_label(color))
     n_inv = int(df["_invalid"].sum())
     note = ("grey: target not met / unstable; hatched: outside the model's validity "
-            f"({n_inv} point{'s' if n_inv != 1 else ''}{', coloured' if include_invalid else ''}); "
+            f"({n_inv} point{'s' if n_inv != 1 else ''}{', coloured' if include_invalid else ''})\n"
             "black line: feasibility boundary")
     if sigma:
         note += f"; white: {_label(sigma)} contours"
