@@ -240,3 +240,24 @@ def test_sampled_arms_get_their_own_k_ee():
     np.testing.assert_allclose(out["k_ee_min"], want, rtol=1e-9)
     assert out["valid"].tolist() == [bool(w > 0) for w in want] == [False, False, True]
     assert out["peak_deflection_ratio"].isna().all()
+
+
+def test_heatmap_hatches_invalid_cells_and_scales_colour_on_feasible_ones():
+    """One hatched patch per converged-but-invalid cell (none with include_invalid's colouring left out of
+    the count); the colour range spans the feasible cells only, so an invalid 1e12 N m does not set it."""
+    from matplotlib.patches import Rectangle
+
+    from flexstudy.report.plots.sweeps import fig_sweep_heatmap
+
+    x, y = np.meshgrid([0.6, 0.9, 1.2], [0.0, 0.5])
+    df = pd.DataFrame({"length": x.ravel(), "payload_mass": y.ravel(), "converged": True,
+                       "valid": [True, True, True, True, False, False],
+                       "peak_force1": [1.0, 2.0, 3.0, 4.0, 1e9, 1e12]})
+    fig = fig_sweep_heatmap(df, "length", "payload_mass", "peak_force1", sigma=None)
+    ax = fig.axes[0]
+    hatched = [p for p in ax.patches if isinstance(p, Rectangle) and p.get_hatch()]
+    assert len(hatched) == 2
+    assert ax.collections[1].norm.vmin == 1.0 and ax.collections[1].norm.vmax == 4.0
+    assert "outside the model's validity (2 points)" in fig._suptitle.get_text()
+    fig = fig_sweep_heatmap(df, "length", "payload_mass", "peak_force1", sigma=None, include_invalid=True)
+    assert fig.axes[0].collections[1].norm.vmax == 1e12
