@@ -43,6 +43,10 @@ design's gains when designed, and the best points of a fixed scrambled Sobol' se
 (:func:`flexstudy.response.inverse.inverse_dynamics`): peak :math:`|\\tau_j|`, peak
 :math:`|\\tau_j - \\tau_j^R|`, peak tip deflection :math:`|w_E|`, peak tip position error, with
 the response's periodicity residual.
+
+**validity** (every row): the model's validity measures and ``valid`` / ``invalid_reason``
+(:mod:`flexstudy.validity`, the sweep's ``validity`` thresholds) from the efforts' periodic response;
+a row without one is judged on :math:`K_{ee}(t)` alone.
 """
 
 from __future__ import annotations
