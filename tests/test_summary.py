@@ -71,11 +71,12 @@ def _gains_rows():
 def _floquet():
     def table(paper_rho, none_abs):
         rows = [{"controller": "paper", "index": 1, "abs": paper_rho, "re": paper_rho, "im": 0.0, "rho_max": paper_rho,
-                 "log_det": 0.0, "trace_integral": 0.0, "liouville_residual": 0.0}]
+                 "log_abs": float(np.log(paper_rho)), "log_det": 0.0, "trace_integral": 0.0, "liouville_residual": 0.0,
+                 "moduli_residual": 0.0}]
         for i, a in enumerate(none_abs, start=1):
             rows.append({"controller": "none", "index": i, "abs": a, "re": a, "im": 0.0, "rho_max": max(none_abs),
                          "log_det": float(np.log(np.prod(none_abs))), "trace_integral": float(np.log(np.prod(none_abs))),
-                         "liouville_residual": 1e-12})
+                         "log_abs": float(np.log(a)), "liouville_residual": 1e-12, "moduli_residual": 2e-12})
         return pd.DataFrame(rows)
 
     return {"a": table(0.31, [1.0, 0.5]), "b": table(0.3, [1.0, 0.5]), "c": table(0.3, [1.0, 0.5])}
@@ -194,7 +195,8 @@ def test_uncontrolled_rows_by_hand():
                                  "1 of 2 moduli (sorted) within one unit of the printed last digit")
     # |det Phi| = 1 * 0.5; printed product 1 * 0.7
     assert liouville == SummaryRow("arm Table 2: product of the moduli = |det Φ(T)| = exp ∫₀ᵀ tr P dt (Liouville)",
-                                   "c 0.5", "0.7", "printed products ≤ 1; ours ≤ 0.5 (Liouville residual ≤ 1.0e-12)")
+                                   "c 0.5", "0.7", "printed products ≤ 1; ours ≤ 0.5 (Liouville residual ≤ 1.0e-12; "
+                                   "product of our moduli vs Liouville ≤ 2.0e-12)")
 
 
 @pytest.mark.parametrize("name", list(SPECS))

@@ -115,15 +115,19 @@ def floquet_table(arm, omega: float, controllers: dict) -> pd.DataFrame:
     Returns
     -------
     DataFrame
-        controller, index, re, im, abs, rho_max, decay_rate (ln(rho_max)/T, 1/s), liouville_residual,
-        log_det, trace_integral, steps, method, rho_max_coarse (the coarser step count of the engine's
+        controller, index, re, im, abs, log_abs (:math:`\\log|\\rho|`, finite where ``abs`` underflows),
+        rho_max, decay_rate (ln(rho_max)/T, 1/s), liouville_residual, moduli_residual (the product of
+        the moduli against :math:`\\exp\\int\\mathrm{tr}P`), log_det, trace_integral, steps, method,
+        multipliers_method, schur_factors, rho_max_coarse (the coarser step count of the engine's
         error estimate) and rho_max_error_estimate (the engine's estimate of the error of rho_max,
-        below ``numerics.tol``).
+        below ``numerics.tol``).  All multipliers come from the periodic Schur decomposition of the
+        step maps (every one to relative accuracy); ``rho_max`` is the engine's (explicit product),
+        which agrees with ``abs`` of index 1 to the engine's tolerance.
     """
     frames = []
     for label, gains in controllers.items():
         g = None if gains is None else {k: np.array([v]) for k, v in gains.items()}
-        r = floquet(arm, omega, g)
+        r = floquet(arm, omega, g, all_multipliers=True)
         mult = r.multipliers[0]
         frames.append(pd.DataFrame({
             "controller": label,
@@ -131,13 +135,17 @@ def floquet_table(arm, omega: float, controllers: dict) -> pd.DataFrame:
             "re": mult.real,
             "im": mult.imag,
             "abs": np.abs(mult),
+            "log_abs": r.log_moduli[0],
             "rho_max": float(r.rho_max[0]),
             "decay_rate": float(decay_rate(r.rho_max[0], omega)),
             "liouville_residual": float(r.liouville_residual[0]),
+            "moduli_residual": float(r.moduli_residual[0]),
             "log_det": float(r.log_det[0]),
             "trace_integral": float(r.trace_integral[0]),
             "steps": int(r.steps),
             "method": r.method,
+            "multipliers_method": r.multipliers_method,
+            "schur_factors": int(r.schur_factors[0]),
             "rho_max_coarse": float(r.rho_max_coarse[0]),
             "rho_max_error_estimate": float(r.error_estimate[0]),
         }))

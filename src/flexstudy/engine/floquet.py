@@ -94,6 +94,7 @@ __all__ = [
     "propagators",
     "required_steps",
     "tree_product",
+    "periodic_multipliers",
 ]
 
 #: Default requested accuracy of |rho|max (designs and tables; maps and sweeps use 1e-7).
@@ -315,6 +316,19 @@ class FloquetResult:
         The requested accuracy (None for a fixed step count).
     rho_max_coarse : ndarray, shape (B,)
         :math:`|\\rho|_{\\max}` at the coarser step count of the error estimate.
+    multipliers_method : str
+        ``"eigvals"`` (eigenvalues of the explicit product: multipliers below about
+        :math:`10^{-16}|\\rho|_{\\max}` are round-off) or ``"periodic_schur"`` (all multipliers
+        from the step maps, :mod:`flexstudy.engine.periodic_schur`; ``all_multipliers=True``).
+    log_moduli : ndarray, shape (B, m), or None
+        :math:`\\log|\\rho_i|` of ``multipliers`` (periodic Schur only: no underflow).
+    moduli_residual : ndarray, shape (B,), or None
+        :math:`|\\exp(\\sum_i\\log|\\rho_i| - \\int\\mathrm{tr}P) - 1|` (periodic Schur only): the
+        product of the multipliers' moduli against Liouville's formula.  Unlike
+        ``liouville_residual`` (step determinants, exact for Magnus steps whatever the
+        multipliers), it sees a lost small multiplier.
+    schur_factors : ndarray of int, shape (B,), or None
+        Factors of the periodic Schur decomposition (products of consecutive step maps).
     """
 
     monodromy: np.ndarray
@@ -329,6 +343,10 @@ class FloquetResult:
     method: str
     tol: float | None = None
     rho_max_coarse: np.ndarray = field(default=None, repr=False)
+    multipliers_method: str = "eigvals"
+    log_moduli: np.ndarray | None = field(default=None, repr=False)
+    moduli_residual: np.ndarray | None = None
+    schur_factors: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def steps(self) -> int:
@@ -675,7 +693,7 @@ def _tol_scale(tol: float, rho: np.ndarray) -> np.ndarray:
 
 def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus4", theta: float = 12.0,
                   min_steps: int = 16, steps: int | None = None, max_steps: int = MAX_STEPS,
-                  context: str = "") -> FloquetResult:
+                  context: str = "", all_multipliers: bool = False) -> FloquetResult:
     """Floquet analysis of a batch of periodic systems :math:`\\dot x = P(t)x` (single-link eq. 46) to accuracy ``tol``.
 
     Parameters
@@ -699,6 +717,12 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         Largest step count the adaptive choice may use.
     context : str or callable
         Case description for error messages (a callable returning it is called only for a message).
+    all_multipliers : bool
+        Take the multipliers from the step maps of the accepted count by the periodic Schur
+        decomposition (:func:`periodic_multipliers`), every one to relative accuracy, instead of
+        ``eigvals`` of the explicit product (accurate only above about
+        :math:`10^{-16}|\\rho|_{\\max}`).  Costs one more pass over the period and the
+        decomposition; ``rho_max`` and its error estimate stay those of the explicit product.
 
     Returns
     -------
@@ -841,10 +865,89 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
         tint[idx] = eng.trace_integral(idx, int(pc))
     with np.errstate(over="ignore"):
         resid = np.abs(np.expm1(ld - tint))
-    return FloquetResult(monodromy=phi, multipliers=mult, rho_max=np.abs(mult[:, 0]), error_estimate=est,
+    rho_max = np.abs(mult[:, 0])
+    extra = {}
+    if all_multipliers:
+        mult, logmod, nfac = _periodic_spectra(eng, n1)
+        with np.errstate(over="ignore"):
+            extra = dict(multipliers_method="periodic_schur", log_moduli=logmod, schur_factors=nfac,
+                         moduli_residual=np.abs(np.expm1(logmod.sum(axis=1) - tint)))
+    return FloquetResult(monodromy=phi, multipliers=mult, rho_max=rho_max, error_estimate=est,
                          steps_used=n1.astype(np.int64), log_det=ld, trace_integral=tint,
                          liouville_residual=resid, period=eng.period, method=meth.name, tol=tol_out,
-                         rho_max_coarse=rho0)
+                         rho_max_coarse=rho0, **extra)
+
+
+#: Periodic Schur factors: products of consecutive step maps, at least this many per period (fewer
+#: factors cost less; each factor's condition number enters the error of the small multipliers) ...
+_SCHUR_MIN_FACTORS = 32
+#: ... each factor's condition number at most this where the step count allows (relative error of
+#: every multiplier about eps * factors * condition: 64 * 2.2e-16 * 1e4 = 1.4e-10) ...
+_SCHUR_MAX_COND = 1e4
+#: ... and at most this many factors (the cost of the decomposition is linear in their number).
+_SCHUR_MAX_FACTORS = 1024
+
+
+def periodic_factors(eng, b: int, steps: int):
+    """Scaled factors of entry ``b``'s monodromy for the periodic Schur decomposition.
+
+    Runs of ``g`` consecutive step maps (``steps`` steps per period), ``g`` the largest power of two
+    dividing ``steps`` that leaves at least :data:`_SCHUR_MIN_FACTORS` factors, halved while a
+    factor's 2-norm condition number exceeds :data:`_SCHUR_MAX_COND` and the factors stay at most
+    :data:`_SCHUR_MAX_FACTORS`; of the groupings tried, the one with the smallest error bound
+    (factors times the largest condition number) is returned.  The balancing similarity of the
+    engine is exact and leaves the multipliers unchanged.
+
+    Returns
+    -------
+    ndarray, shape (steps // g, m, m)
+        The factors in time order.
+    """
+    g = 1
+    while steps % (2 * g) == 0 and steps // (2 * g) >= _SCHUR_MIN_FACTORS:
+        g *= 2
+    best, best_bound = None, np.inf
+    while True:
+        fac = eng.products(np.array([b]), 0.0, eng.period, int(steps), group=g)[0]
+        eng._check(fac, "step map")
+        bound = fac.shape[0] * np.linalg.cond(fac).max()
+        if bound < best_bound:
+            best, best_bound = fac, bound
+        if g == 1 or bound <= fac.shape[0] * _SCHUR_MAX_COND or 2 * fac.shape[0] > _SCHUR_MAX_FACTORS:
+            return best
+        g //= 2
+
+
+def _periodic_spectra(eng, steps):
+    """Multipliers (B, m), log-moduli (B, m) and factor counts (B,) of every entry by the periodic Schur
+    decomposition of its step maps at its step count."""
+    from .periodic_schur import product_eigvals
+
+    B, m = eng.batch, eng.m
+    mult = np.empty((B, m), dtype=complex)
+    logmod = np.empty((B, m))
+    nfac = np.empty(B, dtype=np.int64)
+    for b in range(B):
+        fac = periodic_factors(eng, b, int(steps[b]))
+        mult[b], logmod[b] = product_eigvals(fac)
+        nfac[b] = fac.shape[0]
+    return mult, logmod, nfac
+
+
+def periodic_multipliers(system, steps: int, method: str = "magnus4", context: str = ""):
+    """All multipliers of ``system`` at a fixed step count by the periodic Schur decomposition of its step maps.
+
+    Returns
+    -------
+    multipliers : ndarray, complex, shape (B, m)
+        Sorted by decreasing modulus.
+    log_moduli : ndarray, shape (B, m)
+    """
+    if int(steps) != steps or steps < 1:
+        raise ConfigError(f"`steps` must be a whole number >= 1; got {steps!r}")
+    eng = _Engine(system, _method(method), context)
+    mult, logmod, _ = _periodic_spectra(eng, np.full(eng.batch, int(steps)))
+    return mult, logmod
 
 
 def monodromy(P, period: float, steps: int, method: str = "magnus4", trace=None, context: str = "") -> FloquetResult:

@@ -16,7 +16,7 @@ def _context(arm, omega, gains):
 
 
 def floquet(arm, omega: float, gains: dict | None = None, steps: int | None = None, method: str | None = None,
-            tol: float | None = None) -> FloquetResult:
+            tol: float | None = None, all_multipliers: bool = False) -> FloquetResult:
     """Monodromy matrix, multipliers and diagnostics of the closed loop (single-link eq. 46).
 
     Parameters
@@ -31,6 +31,9 @@ def floquet(arm, omega: float, gains: dict | None = None, steps: int | None = No
         that bring the estimated error of :math:`|\\rho|_{\\max}` below
         ``numerics.tol`` (and at least enough that :math:`h\\rho(P) \\le`
         ``numerics.stiffness_theta``); ``steps`` fixes the count instead.
+    all_multipliers : bool
+        Every multiplier to relative accuracy by the periodic Schur decomposition of the step
+        maps (:func:`flexstudy.engine.floquet.solve_floquet`), for tables that report them all.
 
     Returns
     -------
@@ -46,6 +49,7 @@ def floquet(arm, omega: float, gains: dict | None = None, steps: int | None = No
         tol=num["tol"] if tol is None else tol,
         steps=steps,
         context=lambda: _context(arm, omega, gains),  # formatted only for an error message
+        all_multipliers=all_multipliers,
     )
 
 

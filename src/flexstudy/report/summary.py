@@ -407,7 +407,10 @@ def _uncontrolled_rows(label: str, spec: dict, df: pd.DataFrame) -> list:
         dev = (f"printed product > 1 at {', '.join(over)}" if over else "printed products ≤ 1")
         dev += f"; ours ≤ {_sig(liouville.max())}"
         if "liouville_residual" in df.columns:
-            dev += f" (Liouville residual ≤ {_sig(df['liouville_residual'].abs().max())})"
+            dev += f" (Liouville residual ≤ {_sig(df['liouville_residual'].abs().max())}"
+            if "moduli_residual" in df.columns:
+                dev += f"; product of our moduli vs Liouville ≤ {_sig(df['moduli_residual'].abs().max())}"
+            dev += ")"
         rows.append(SummaryRow(
             f"{label}: product of the moduli = |det Φ(T)| = exp ∫₀ᵀ tr P dt (Liouville)",
             ", ".join(f"{c} {_sig(v, 2)}" for c, v in zip(cases, liouville)),

@@ -115,9 +115,12 @@ def gains(gains_rows: list, floquet_tables: dict, ref: dict | None) -> pd.DataFr
 def uncontrolled(floquet_tables: dict, ref: dict | None) -> pd.DataFrame:
     """Moduli of the uncontrolled multipliers per case (Table 2), ours and printed.
 
-    ``abs_det_phi`` is :math:`|\\det\\Phi(T)|` of our engine and ``exp_trace_integral`` its
-    Liouville value :math:`\\exp\\int_0^T\\mathrm{tr}P\\,dt`; ``paper_product_abs`` is the product
-    of the printed moduli, which Liouville's formula says must equal :math:`|\\det\\Phi(T)|`.
+    ``abs_det_phi`` is :math:`|\\det\\Phi(T)|` of our engine (step determinants),
+    ``product_abs`` the product of our moduli (periodic Schur, every multiplier to relative
+    accuracy), ``exp_trace_integral`` their Liouville value :math:`\\exp\\int_0^T\\mathrm{tr}P\\,dt`
+    and ``moduli_residual`` :math:`|\\prod|\\rho_k| / \\exp\\int\\mathrm{tr}P - 1|`;
+    ``paper_product_abs`` is the product of the printed moduli, which Liouville's formula says
+    must equal :math:`|\\det\\Phi(T)|`.
     """
     rows = []
     pu = (ref or {}).get("uncontrolled", {})
@@ -127,11 +130,14 @@ def uncontrolled(floquet_tables: dict, ref: dict | None) -> pd.DataFrame:
         for i, r in sel.iterrows():
             rows.append({"case": case, "index": int(r["index"]), "abs": float(r["abs"]), "re": float(r["re"]),
                          "im": float(r["im"]), "paper_abs_sorted": paper[i] if i < len(paper) else None,
-                         # |det Phi| from the product of the step determinants (eigenvalues below
-                         # ~1e-16 |rho|max are rounding noise, so their product is not det Phi)
-                         "abs_det_phi": float(np.exp(r["log_det"])), "exp_trace_integral": float(np.exp(r["trace_integral"])),
+                         "log_abs": float(r["log_abs"]),
+                         # |det Phi| from the product of the step determinants, and from the moduli
+                         "abs_det_phi": float(np.exp(r["log_det"])),
+                         "product_abs": float(np.exp(sel["log_abs"].sum())),
+                         "exp_trace_integral": float(np.exp(r["trace_integral"])),
                          "paper_product_abs": float(np.prod(paper)) if paper else None,
-                         "liouville_residual": float(r["liouville_residual"])})
+                         "liouville_residual": float(r["liouville_residual"]),
+                         "moduli_residual": float(r["moduli_residual"])})
     df = pd.DataFrame(rows)
     for c in ("paper_abs_sorted", "paper_product_abs"):
         df[c] = df[c].astype(float)

@@ -420,8 +420,9 @@ def uncontrolled_liouville(arm, omegas=(np.pi, 2 * np.pi, 4 * np.pi, 8 * np.pi))
     -------
     DataFrame
         One row per Omega: ``omega, omega_over_pi``, our moduli ``rho_1..rho_6`` (decreasing),
-        ``product_moduli`` (from the eigenvalues; moduli below ~1e-16 are round-off, so
-        this is only reliable when no multiplier is that small), ``abs_det_phi``
+        ``product_moduli`` (periodic Schur decomposition of the step maps, every modulus to
+        relative accuracy), ``moduli_residual`` (``product_moduli`` against
+        ``exp_trace_integral``), ``abs_det_phi``
         (product of the step determinants, exact to the integrator's accuracy),
         ``exp_trace_integral``, ``log_abs_det_phi``, ``trace_integral``,
         ``trace_integral_drag``, ``trace_integral_gyroscopic``, ``liouville_residual``,
@@ -433,15 +434,16 @@ def uncontrolled_liouville(arm, omegas=(np.pi, 2 * np.pi, 4 * np.pi, 8 * np.pi))
     """
     rows = []
     for om in omegas:
-        r = floquet(arm, om)
-        mods = np.sort(np.abs(r.multipliers[0]))[::-1]
+        r = floquet(arm, om, all_multipliers=True)
+        mods = np.abs(r.multipliers[0])  # decreasing
         drag, gyro, minv = _trace_parts(arm, om, with_inverse_mass=True)
         k = om / np.pi
         paper = PAPER_TABLE2.get(int(round(k))) if np.isclose(k, round(k)) else None
         pm = np.sort(np.array(paper))[::-1] if paper is not None else np.full(mods.size, np.nan)
         row = {"omega": float(om), "omega_over_pi": float(k)}
         row.update({f"rho_{i + 1}": float(v) for i, v in enumerate(mods)})
-        row.update(product_moduli=float(np.prod(mods)), abs_det_phi=float(np.exp(r.log_det[0])),
+        row.update(product_moduli=float(np.exp(r.log_moduli[0].sum())), moduli_residual=float(r.moduli_residual[0]),
+                   abs_det_phi=float(np.exp(r.log_det[0])),
                    exp_trace_integral=float(np.exp(r.trace_integral[0])), log_abs_det_phi=float(r.log_det[0]),
                    trace_integral=float(r.trace_integral[0]), trace_integral_drag=drag,
                    trace_integral_gyroscopic=gyro, liouville_residual=float(r.liouville_residual[0]))
