@@ -117,6 +117,13 @@ def test_gyroscopic_trace_integrates_to_zero(tr_arm, name, k):
     assert drag <= 0.0
 
 
+def test_table2_product_of_our_moduli_is_liouville(tr_arm):
+    """Every modulus from the periodic Schur decomposition: their product is exp int tr P (down to e^-161)."""
+    df = D.uncontrolled_liouville(tr_arm)
+    np.testing.assert_allclose(df["product_moduli"], df["exp_trace_integral"], rtol=1e-8)
+    assert np.all(df["moduli_residual"] < 1e-8)
+
+
 def test_without_drag_the_monodromy_is_volume_preserving(tr_arm):
     df = D.uncontrolled_liouville(D.variant_arm(tr_arm, "no_joint_drag"), [PI, 2 * PI])
     np.testing.assert_allclose(df["abs_det_phi"], 1.0, atol=1e-9)
