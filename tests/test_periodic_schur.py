@@ -11,6 +11,15 @@ from flexstudy.engine.periodic_schur import product_eigvals
 PI = np.pi
 
 
+def _assert_same_spectrum(actual, desired, rtol):
+    """Every desired eigenvalue has an actual one within rtol (relative), one to one."""
+    left = list(np.asarray(actual))
+    for d in np.asarray(desired):
+        k = int(np.argmin([abs(a - d) for a in left]))
+        assert abs(left[k] - d) <= rtol * abs(d), (left[k], d)
+        left.pop(k)
+
+
 def _orthogonal(rng, m):
     q, _ = np.linalg.qr(rng.standard_normal((m, m)))
     return q
@@ -37,13 +46,14 @@ def _factors_with_known_spectrum(p=64, seed=0):
 
 def test_product_of_known_matrices():
     F, log_exact, angle = _factors_with_known_spectrum()
-    eig, logmod = product_eigvals(F)
+    eig, logmod, unresolved = product_eigvals(F)
+    assert not unresolved.any()
     # moduli from e^1.9 down to e^-83 = 1e-36 and e^-57.6, each to relative accuracy
     np.testing.assert_allclose(logmod, np.sort(log_exact)[::-1], rtol=0, atol=1e-10)
     pair = eig[np.isclose(logmod, log_exact[3], atol=1e-8)]
     assert pair.size == 2
     exact_pair = np.exp(log_exact[3] + 1j * np.array([angle, -angle]))  # p phi = 3.2 rad wraps past pi
-    np.testing.assert_allclose(np.sort_complex(pair), np.sort_complex(exact_pair), rtol=1e-10)
+    _assert_same_spectrum(pair, exact_pair, rtol=1e-10)
     # the real ones are exactly real, with the signs of the product of their diagonals
     real = eig[~np.isclose(logmod, log_exact[3], atol=1e-8)]
     assert np.all(real.imag == 0)
@@ -76,7 +86,7 @@ def test_constant_system_tiny_multipliers(lam):
     exact = np.exp(lam)
     exact = exact[np.argsort(-np.abs(exact), kind="stable")]
     np.testing.assert_allclose(res.log_moduli[0], np.log(np.abs(exact)), rtol=0, atol=1e-8)
-    np.testing.assert_allclose(np.sort_complex(res.multipliers[0]), np.sort_complex(exact), rtol=1e-8, atol=0)
+    _assert_same_spectrum(res.multipliers[0], exact, rtol=1e-8)
     assert res.moduli_residual[0] < 1e-10
     assert res.multipliers_method == "periodic_schur"
 
@@ -118,6 +128,7 @@ def test_tr_1pi_small_pair_against_extended_precision(tr_arm, tr_1pi):
             P = mpmath.matrix(f.tolist()) * P
         ref = np.sort([float(abs(v)) for v in mpmath.eig(P, left=False, right=False)])[::-1]
     ours = np.abs(product_eigvals(fac)[0])
+    assert not schur.schur_unresolved[0].any()
     np.testing.assert_allclose(ours, ref, rtol=1e-8)
     assert ref[-1] == pytest.approx(3.456e-33, rel=1e-3)
     np.testing.assert_allclose(np.abs(schur.multipliers[0]), ref, rtol=1e-8)

@@ -118,7 +118,8 @@ def floquet_table(arm, omega: float, controllers: dict) -> pd.DataFrame:
         controller, index, re, im, abs, log_abs (:math:`\\log|\\rho|`, finite where ``abs`` underflows),
         rho_max, decay_rate (ln(rho_max)/T, 1/s), liouville_residual, moduli_residual (the product of
         the moduli against :math:`\\exp\\int\\mathrm{tr}P`), log_det, trace_integral, steps, method,
-        multipliers_method, schur_factors, rho_max_coarse (the coarser step count of the engine's
+        multipliers_method, schur_factors, schur_unresolved (a multiplier the decomposition could not
+        separate, see :func:`flexstudy.engine.periodic_schur.product_eigvals`), rho_max_coarse (the coarser step count of the engine's
         error estimate) and rho_max_error_estimate (the engine's estimate of the error of rho_max,
         below ``numerics.tol``).  All multipliers come from the periodic Schur decomposition of the
         step maps (every one to relative accuracy); ``rho_max`` is the engine's (explicit product),
@@ -146,6 +147,7 @@ def floquet_table(arm, omega: float, controllers: dict) -> pd.DataFrame:
             "method": r.method,
             "multipliers_method": r.multipliers_method,
             "schur_factors": int(r.schur_factors[0]),
+            "schur_unresolved": r.schur_unresolved[0],
             "rho_max_coarse": float(r.rho_max_coarse[0]),
             "rho_max_error_estimate": float(r.error_estimate[0]),
         }))

@@ -329,6 +329,9 @@ class FloquetResult:
         multipliers), it sees a lost small multiplier.
     schur_factors : ndarray of int, shape (B,), or None
         Factors of the periodic Schur decomposition (products of consecutive step maps).
+    schur_unresolved : ndarray of bool, shape (B, m), or None
+        Multipliers the decomposition could not separate (at the step maps' round-off, e.g. beside
+        the :math:`e^{-10^5}` one of a stiff loop): their moduli share their product equally.
     """
 
     monodromy: np.ndarray
@@ -347,6 +350,7 @@ class FloquetResult:
     log_moduli: np.ndarray | None = field(default=None, repr=False)
     moduli_residual: np.ndarray | None = None
     schur_factors: np.ndarray | None = field(default=None, repr=False)
+    schur_unresolved: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def steps(self) -> int:
@@ -868,9 +872,10 @@ def solve_floquet(system, tol: float | None = DEFAULT_TOL, method: str = "magnus
     rho_max = np.abs(mult[:, 0])
     extra = {}
     if all_multipliers:
-        mult, logmod, nfac = _periodic_spectra(eng, n1)
+        mult, logmod, nfac, unres = _periodic_spectra(eng, n1)
         with np.errstate(over="ignore"):
             extra = dict(multipliers_method="periodic_schur", log_moduli=logmod, schur_factors=nfac,
+                         schur_unresolved=unres,
                          moduli_residual=np.abs(np.expm1(logmod.sum(axis=1) - tint)))
     return FloquetResult(monodromy=phi, multipliers=mult, rho_max=rho_max, error_estimate=est,
                          steps_used=n1.astype(np.int64), log_det=ld, trace_integral=tint,
@@ -927,11 +932,12 @@ def _periodic_spectra(eng, steps):
     mult = np.empty((B, m), dtype=complex)
     logmod = np.empty((B, m))
     nfac = np.empty(B, dtype=np.int64)
+    unres = np.zeros((B, m), dtype=bool)
     for b in range(B):
         fac = periodic_factors(eng, b, int(steps[b]))
-        mult[b], logmod[b] = product_eigvals(fac)
+        mult[b], logmod[b], unres[b] = product_eigvals(fac)
         nfac[b] = fac.shape[0]
-    return mult, logmod, nfac
+    return mult, logmod, nfac, unres
 
 
 def periodic_multipliers(system, steps: int, method: str = "magnus4", context: str = ""):
@@ -946,7 +952,7 @@ def periodic_multipliers(system, steps: int, method: str = "magnus4", context: s
     if int(steps) != steps or steps < 1:
         raise ConfigError(f"`steps` must be a whole number >= 1; got {steps!r}")
     eng = _Engine(system, _method(method), context)
-    mult, logmod, _ = _periodic_spectra(eng, np.full(eng.batch, int(steps)))
+    mult, logmod, _, _ = _periodic_spectra(eng, np.full(eng.batch, int(steps)))
     return mult, logmod
 
 

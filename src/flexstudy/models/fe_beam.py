@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import ConfigError
 
 __all__ = ["beam_element", "LockedChainFE", "locked_chain_fe", "single_link_as_chain", "with_modes",
-           "locked_reference"]
+           "locked_reference", "hub_beam_fe", "free_hub_reference"]
 
 
 def beam_element(EI: float, EA: float, mu: float, le: float):
@@ -290,3 +290,116 @@ def locked_reference(data: dict, elements: int = 100, count: int = 3) -> np.ndar
     conf = [m["offset"] for m in data["motion"]]
     chain = data["chain"] if data["model"] == "chain" else single_link_as_chain(data["parameters"])
     return locked_chain_fe(chain, conf, elements=elements).frequencies(count)
+
+
+def hub_beam_fe(length: float, EI: float, mu: float, elements: int = 200, hub_inertia: float = 0.0,
+                hub_radius: float = 0.0, carriage_mass: float | None = None, payload_mass: float = 0.0,
+                hub_stiffness: float = 0.0, carriage_stiffness: float = 0.0):
+    """Bending FE model of a link clamped to a hub that turns (and, optionally, translates) freely.
+
+    The hub turns by :math:`\\theta` about its axis, with inertia ``hub_inertia`` and a torsional
+    spring ``hub_stiffness`` (a PD joint's :math:`K_P`); the link is clamped on its rim at radius
+    ``hub_radius``: its root node has :math:`v_0 = y + r\\theta`, :math:`\\theta_0 = \\theta`.  With a
+    ``carriage_mass`` the hub axis also translates by :math:`y`, transversely to the link (a prismatic
+    joint at right angles to it), carrying that mass on a spring ``carriage_stiffness``; without one
+    the axis is pinned.  A point ``payload_mass`` sits at the tip.  Euler-Bernoulli elements
+    (:func:`beam_element`, bending degrees of freedom only: the axial ones decouple), no gravity.
+
+    Returns
+    -------
+    K, M : ndarray
+        Stiffness and mass over (theta, [y], v_1, theta_1, ..., v_E, theta_E).
+    hub : int
+        Number of hub coordinates (1 or 2): the lowest ``hub`` modes are the hub's (rigid-body
+        modes where it has no spring), the rest are elastic.
+    """
+    if int(elements) != elements or elements < 1:
+        raise ConfigError(f"`elements` must be a whole number >= 1; got {elements!r}")
+    for key, val in (("length", length), ("EI", EI), ("mu", mu)):
+        if not (np.isfinite(val) and val > 0):
+            raise ConfigError(f"`{key}` must be a finite number > 0; got {val!r}")
+    le = length / elements
+    Ke, Me = beam_element(EI, 1.0, mu, le)
+    bd = [1, 2, 4, 5]
+    Ke, Me = Ke[np.ix_(bd, bd)], Me[np.ix_(bd, bd)]
+    nh = 1 if carriage_mass is None else 2
+    n = nh + 2 * elements
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    # the root node's (v, theta) from the hub coordinates (theta, [y])
+    root = np.zeros((2, n))
+    root[0, 0], root[1, 0] = hub_radius, 1.0
+    if nh == 2:
+        root[0, 1] = 1.0
+    for e in range(elements):
+        if e == 0:
+            T = np.zeros((4, n))
+            T[:2] = root
+            T[2, nh], T[3, nh + 1] = 1.0, 1.0
+        else:
+            T = np.zeros((4, n))
+            i = nh + 2 * (e - 1)
+            T[0, i], T[1, i + 1], T[2, i + 2], T[3, i + 3] = 1.0, 1.0, 1.0, 1.0
+        K += T.T @ Ke @ T
+        M += T.T @ Me @ T
+    M[0, 0] += hub_inertia
+    K[0, 0] += hub_stiffness
+    if nh == 2:
+        M[1, 1] += carriage_mass
+        K[1, 1] += carriage_stiffness
+    M[n - 2, n - 2] += payload_mass
+    return K, M, nh
+
+
+def free_hub_reference(data: dict, gains: dict | None = None, elements: int = 200, count: int = 3) -> np.ndarray:
+    """The first ``count`` elastic frequencies (rad/s) of an arm file's flexible link with its joints free.
+
+    The arm as a chain (a single-link arm as a one-link chain): the last body is flexible, on a
+    revolute joint (its hub: inertia and rim radius); an optional prismatic joint before it moves
+    the hub axis transversely to the link at the motion's offsets, carrying the masses of the
+    bodies between.  ``gains`` (``kp1``, ``kp2``, ... of the actuated joints in order) become the
+    joints' springs (the PD loop at rest; its damping does not change the undamped frequencies);
+    omitted: the hub free with its inertia.  No gravity.  See :func:`hub_beam_fe`.
+
+    Raises
+    ------
+    ConfigError
+        For a chain this reference does not cover (another joint layout, a prismatic joint not
+        transverse to the link).
+    """
+    chain = data["chain"] if data["model"] == "chain" else single_link_as_chain(data["parameters"])
+    gains = gains or {}
+    kp = [float(np.atleast_1d(gains.get(f"kp{i + 1}", 0.0))[0]) for i in range(len(chain))]
+    link = chain[-1]
+    body, joint = link["body"], link["joint"]
+    if body.get("kind") != "flexible" or joint.get("type") != "revolute":
+        raise ConfigError(f"arm '{data.get('name')}': the free-hub reference needs a flexible last body on a "
+                          f"revolute joint; got {body.get('kind')!r} on {joint.get('type')!r}")
+    hub = body.get("hub") or {}
+    carriage, k_car = None, 0.0
+    if len(chain) == 2:
+        first = chain[0]
+        if first["joint"].get("type") != "prismatic" or first["body"].get("kind") != "rigid":
+            raise ConfigError(f"arm '{data.get('name')}': the free-hub reference needs a rigid body on a prismatic "
+                              f"joint before the flexible link; got {first['body'].get('kind')!r} on "
+                              f"{first['joint'].get('type')!r}")
+        offsets = [m["offset"] for m in data["motion"]]
+        d = np.asarray(first["joint"].get("direction", [1.0, 0.0]), dtype=float)
+        ang = offsets[1]
+        transverse = abs(-d[0] * np.sin(ang) + d[1] * np.cos(ang)) / np.linalg.norm(d)  # |d x link axis|
+        if transverse < 1.0 - 1e-9:
+            raise ConfigError(f"arm '{data.get('name')}': the free-hub reference needs the prismatic joint "
+                              f"transverse to the link at the motion's offsets; |sin| = {transverse:.6g}")
+        carriage = float(first["body"].get("mass", 0.0)) + float(hub.get("mass", 0.0))
+        k_car = kp[0]
+    elif len(chain) != 1:
+        raise ConfigError(f"arm '{data.get('name')}': the free-hub reference covers one or two joints; "
+                          f"got {len(chain)}")
+    K, M, nh = hub_beam_fe(float(body["length"]), float(body["youngs_modulus"]) * float(body["second_moment"]),
+                              float(body["density"]) * float(body["area"]), elements,
+                              hub_inertia=float(hub.get("inertia", 0.0)), hub_radius=float(hub.get("radius", 0.0)),
+                              carriage_mass=carriage, payload_mass=float((body.get("payload") or {}).get("mass", 0.0)),
+                              hub_stiffness=kp[-1], carriage_stiffness=k_car)
+    from scipy.linalg import eigh
+
+    lam = eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.abs(lam[nh:nh + count]))  # above the hub modes (zero where the hub is free)
