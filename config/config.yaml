@@ -4,6 +4,8 @@ studies:
   single_link:
     arm: config/arms/single_link.yaml
     reference: single_link_2023
+    # target closed_loop_modes: N = 1..6 with the hub free with its inertia and the joint PD on it
+    closed_loop_modes: {modes: [1, 2, 3, 4, 5, 6]}
     # "Where in the gain plane is the arm stable?": |rho|max over a kp1 x kd1 grid per case
     # (results/single_link/stability/<case>.parquet, results/figures/single_link_stability_<case>.png).
     # The ranges contain the Taguchi path of every case (middle levels kp1 5..37.5, kd1 3.75..30.75)
@@ -74,6 +76,9 @@ studies:
   tr_manipulator:
     arm: config/arms/tr_manipulator.yaml
     reference: tr_2022
+    # target closed_loop_modes: N = 1..6 with the hub free and the joint PD on it; the hand-written
+    # T-R model has one mode, its chain form (same physics) takes any number
+    closed_loop_modes: {arm: config/arms/tr_manipulator_chain.yaml, modes: [1, 2, 3, 4, 5, 6]}
     # |rho|max over a kp1 x kd1 grid per case, kp2 and kd2 at the case's designed values
     # (Taguchi path kp1 3..13.5, kd1 5..30; paper's kp1 7.3..14.8, kd1 6.2..28.4).  A T-R
     # monodromy (6 states) costs ~3x a single-link one: 100 x 100 is 0.5-2 s per case.

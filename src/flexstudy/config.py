@@ -216,6 +216,10 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
             raise ConfigError(f"{source}: {where}.arm: expected an existing arm file; got {study['arm']!r}")
         arm = load_arm(arm_path)
         arms[sid] = arm
+        clm = study.get("closed_loop_modes")
+        if clm and "arm" in clm and not arm_file_path(clm["arm"], root).is_file():
+            raise ConfigError(f"{source}: {where}.closed_loop_modes.arm: expected an existing arm file; "
+                              f"got {clm['arm']!r}")
         for cid in study["cases"]:
             c = resolve_study(study, cid)
             key = f"{where}.cases.{cid}"

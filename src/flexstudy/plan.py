@@ -60,6 +60,8 @@ class Plan:
                                  if arms[sid].kind == "single_link" and (s.get("fidelity") or {}).get("enabled", True)]
         self.fidelity_cases = self.cases_of(self.fidelity_studies)
         self.hifi_files = self.case_files("hifi", self.fidelity_cases)
+        #: studies with a closed-loop mode-convergence check (target closed_loop_modes, not in the default run)
+        self.closed_loop_mode_studies = [sid for sid, s in st.items() if s.get("closed_loop_modes")]
         self.table_studies = [sid for sid, s in st.items() if s.get("tables")]
         self.figure_studies = [sid for sid, s in st.items() if s.get("figures")]
         self.schedule_studies = [sid for sid in st if "schedule" in st[sid]]

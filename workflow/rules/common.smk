@@ -92,6 +92,7 @@ SWEEP_STUDIES = PLAN.sweep_studies
 VERIFICATION_STUDIES = PLAN.verification_studies
 VERIFICATION_CASES = PLAN.verification_cases
 FIDELITY_STUDIES = PLAN.fidelity_studies
+CLOSED_LOOP_MODE_STUDIES = PLAN.closed_loop_mode_studies
 FIDELITY_CASES = PLAN.fidelity_cases
 HIFI_FILES = PLAN.hifi_files
 TABLE_STUDIES = PLAN.table_studies

@@ -156,3 +156,44 @@ rule hifi_case:
 rule hifi:
     input:
         hifi_targets(),
+
+
+# Mode-count convergence with the closed loop's boundary condition (hub free with its inertia, the
+# joint PD on it), N = 1..6, the designed N = 1 gains fixed; FE beam reference.  Not in the default
+# run (minutes):  snakemake -j2 closed_loop_modes
+for _sid in CLOSED_LOOP_MODE_STUDIES:
+
+    rule:
+        name:
+            f"closed_loop_modes_{_sid}"
+        input:
+            arm=STUDIES[_sid]["closed_loop_modes"].get("arm", arm_file(_sid)),
+            gains=case_files("gains", cases_of([_sid])),
+        output:
+            f"results/{_sid}/closed_loop_modes.parquet",
+        params:
+            study=_sid,
+            cases=[case_settings(_sid, c) for c in STUDIES[_sid]["cases"]],
+            modes=STUDIES[_sid]["closed_loop_modes"].get("modes", [1, 2, 3, 4, 5, 6]),
+            elements=STUDIES[_sid]["closed_loop_modes"].get("elements", 200),
+        log:
+            f"logs/{_sid}/closed_loop_modes.log",
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/closed_loop_modes.py"
+
+
+rule closed_loop_modes:
+    input:
+        [f"results/{sid}/closed_loop_modes.parquet" for sid in CLOSED_LOOP_MODE_STUDIES],
+    output:
+        parquet="results/tables/closed_loop_modes.parquet",
+        markdown="results/tables/closed_loop_modes.md",
+        figure="results/figures/closed_loop_modes.png",
+    log:
+        "logs/tables/closed_loop_modes.log",
+    conda:
+        "../envs/flexstudy.yaml"
+    script:
+        "../scripts/closed_loop_modes_table.py"

@@ -325,22 +325,19 @@ def hub_beam_fe(length: float, EI: float, mu: float, elements: int = 200, hub_in
     nh = 1 if carriage_mass is None else 2
     n = nh + 2 * elements
     K, M = np.zeros((n, n)), np.zeros((n, n))
-    # the root node's (v, theta) from the hub coordinates (theta, [y])
-    root = np.zeros((2, n))
-    root[0, 0], root[1, 0] = hub_radius, 1.0
+    # the first element's root node (v, theta) from the hub coordinates (theta, [y]): v = y + r theta
+    idx0 = list(range(nh)) + [nh, nh + 1]
+    T0 = np.zeros((4, nh + 2))
+    T0[0, 0], T0[1, 0] = hub_radius, 1.0
     if nh == 2:
-        root[0, 1] = 1.0
-    for e in range(elements):
-        if e == 0:
-            T = np.zeros((4, n))
-            T[:2] = root
-            T[2, nh], T[3, nh + 1] = 1.0, 1.0
-        else:
-            T = np.zeros((4, n))
-            i = nh + 2 * (e - 1)
-            T[0, i], T[1, i + 1], T[2, i + 2], T[3, i + 3] = 1.0, 1.0, 1.0, 1.0
-        K += T.T @ Ke @ T
-        M += T.T @ Me @ T
+        T0[0, 1] = 1.0
+    T0[2, nh], T0[3, nh + 1] = 1.0, 1.0
+    K[np.ix_(idx0, idx0)] += T0.T @ Ke @ T0
+    M[np.ix_(idx0, idx0)] += T0.T @ Me @ T0
+    for e in range(1, elements):
+        i = nh + 2 * (e - 1)
+        K[i:i + 4, i:i + 4] += Ke
+        M[i:i + 4, i:i + 4] += Me
     M[0, 0] += hub_inertia
     K[0, 0] += hub_stiffness
     if nh == 2:
@@ -394,12 +391,16 @@ def free_hub_reference(data: dict, gains: dict | None = None, elements: int = 20
     elif len(chain) != 1:
         raise ConfigError(f"arm '{data.get('name')}': the free-hub reference covers one or two joints; "
                           f"got {len(chain)}")
-    K, M, nh = hub_beam_fe(float(body["length"]), float(body["youngs_modulus"]) * float(body["second_moment"]),
-                              float(body["density"]) * float(body["area"]), elements,
-                              hub_inertia=float(hub.get("inertia", 0.0)), hub_radius=float(hub.get("radius", 0.0)),
-                              carriage_mass=carriage, payload_mass=float((body.get("payload") or {}).get("mass", 0.0)),
-                              hub_stiffness=kp[-1], carriage_stiffness=k_car)
+    L = float(body["length"])
+    EI = float(body["youngs_modulus"]) * float(body["second_moment"])
+    mu = float(body["density"]) * float(body["area"])
+    # in units of the link (L, mu L, EI): the eigenproblem is then well scaled
+    K, M, nh = hub_beam_fe(1.0, 1.0, 1.0, elements, hub_inertia=float(hub.get("inertia", 0.0)) / (mu * L**3),
+                           hub_radius=float(hub.get("radius", 0.0)) / L,
+                           carriage_mass=None if carriage is None else carriage / (mu * L),
+                           payload_mass=float((body.get("payload") or {}).get("mass", 0.0)) / (mu * L),
+                           hub_stiffness=kp[-1] * L / EI, carriage_stiffness=k_car * L**3 / EI)
     from scipy.linalg import eigh
 
-    lam = eigh(K, M, eigvals_only=True)
+    lam = eigh(K, M, eigvals_only=True) * (EI / (mu * L**4))
     return np.sqrt(np.abs(lam[nh:nh + count]))  # above the hub modes (zero where the hub is free)

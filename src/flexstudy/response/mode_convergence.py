@@ -41,7 +41,16 @@ from ..models.arms import arm_from_dict
 from ..models.fe_beam import free_hub_reference
 from ..models.modes import clamped_free_roots
 
-__all__ = ["with_mode_count", "free_hub_frequencies", "elastic_participation", "closed_loop_mode_convergence"]
+__all__ = ["with_mode_count", "free_hub_frequencies", "elastic_participation", "closed_loop_mode_convergence",
+           "CLOSED_LOOP_NOTE", "fig_closed_loop_modes"]
+
+#: The note of the closed-loop mode-convergence table.
+CLOSED_LOOP_NOTE = (
+    "paper's model with N clamped-free assumed modes (the file's beta_1 l, exact roots for added modes), the "
+    "designed N = 1 gains fixed; omega_free_e*: elastic frequencies (rad/s) with the joints free (hub inertia "
+    "only), omega_pd_e*: on the PD springs K_P, both at rest without gravity, *_fe: Euler-Bernoulli FE beam "
+    "(200 elements); rho_elastic: slowest elastic Floquet multiplier (periodic Schur; rho_elastic_is_floquet "
+    "false: the period-averaged system's estimate where the decomposition cannot separate it)")
 
 
 def with_mode_count(data: dict, n: int) -> dict:
@@ -98,7 +107,9 @@ def _rest_matrices(arm_data: dict, source: str):
 def free_hub_frequencies(arm_data: dict, gains: dict | None = None, source: str = "<arm>") -> np.ndarray:
     """Elastic natural frequencies (rad/s) of the assumed-mode model at rest with its joints free (hub inertia
     only) or, with ``gains``, on the PD springs :math:`K_P`: :math:`\\sqrt{\\mathrm{eig}(K, M)}` above the
-    joints' modes, ascending, shape (N,).  No gravity (as the FE reference)."""
+    joints' modes, ascending, shape (N,).  No gravity (as the FE reference).  The joints' modes are taken
+    to be the lowest (PD springs soft against the link, as the papers' gains: about 10 rad/s against
+    490 rad/s on the single-link arm)."""
     from scipy.linalg import eigh
 
     arm, M, K = _rest_matrices(arm_data, source)
@@ -125,9 +136,9 @@ _RESOLVED = 1e-10
 
 
 def _slowest_elastic(r, M, n_actuated, averaged):
-    """The slowest elastic multiplier of a one-entry FloquetResult (module notes): its value, whether
-    that value is the periodic Schur multiplier (else an estimate), its participation, how it was
-    identified and the participation of |rho|max's eigenvector.
+    """The slowest elastic multiplier of a one-entry FloquetResult (module notes): its value, its
+    log-modulus, whether it is the periodic Schur multiplier (else an estimate), its participation,
+    how it was identified and the participation of |rho|max's eigenvector.
 
     ``participation``: the largest multiplier with :math:`p_e \\ge 1/2` among those whose eigenvectors
     the explicit product resolves.  Otherwise (every elastic multiplier far below |rho|max, where
@@ -145,7 +156,8 @@ def _slowest_elastic(r, M, n_actuated, averaged):
     elastic = np.flatnonzero(resolved & (p_e >= 0.5))
     if elastic.size:
         k = elastic[np.argmax(mod[elastic])]
-        return schur[np.argmin(np.abs(schur - lam[k]))], True, float(p_e[k]), "participation", float(p_e[top])
+        j = int(np.argmin(np.abs(schur - lam[k])))
+        return schur[j], float(r.log_moduli[0][j]), True, float(p_e[k]), "participation", float(p_e[top])
     mu, w = np.linalg.eig(averaged)
     p_avg = elastic_participation(w, M, n_actuated)
     el = np.argsort(-p_avg, kind="stable")[: M.shape[0] * 2 - 2 * n_actuated]
@@ -156,8 +168,9 @@ def _slowest_elastic(r, M, n_actuated, averaged):
         expo = np.where(ok, np.log(np.abs(schur)) / r.period, np.inf)
     k = int(np.argmin(np.abs(expo - sigma)))
     if abs(expo[k] - sigma) <= 0.01 * abs(sigma):
-        return schur[k], True, float(p_avg[slow]), "averaged", float(p_e[top])
-    return complex(np.exp(mu[slow] * r.period)), False, float(p_avg[slow]), "averaged_estimate", float(p_e[top])
+        return schur[k], float(r.log_moduli[0][k]), True, float(p_avg[slow]), "averaged", float(p_e[top])
+    return (complex(np.exp(mu[slow] * r.period)), float(mu[slow].real * r.period), False, float(p_avg[slow]),
+            "averaged_estimate", float(p_e[top]))
 
 
 def closed_loop_mode_convergence(data: dict, case: str, omega: float, gains: dict, modes=(1, 2, 3, 4, 5, 6),
@@ -188,7 +201,8 @@ def closed_loop_mode_convergence(data: dict, case: str, omega: float, gains: dic
         rho_elastic_re, rho_elastic_im, rho_elastic_decay_rate (:math:`\\ln|\\rho|/T`, 1/s),
         rho_elastic_participation (:math:`p_e` of its mode), rho_elastic_by (``participation``,
         ``averaged`` or ``averaged_estimate``, see :func:`_slowest_elastic`), rho_elastic_is_floquet
-        (False for an estimate), schur_unresolved, moduli_residual,
+        (False for an estimate), schur_unresolved, log_moduli_residual
+        (:math:`|\\sum\\ln|\\rho_k| - \\int\\mathrm{tr}P|`),
         liouville_residual, steps, then ``omega_free_e<k>`` / ``omega_pd_e<k>`` (rad/s, the
         assumed-mode model with the joints free / on the PD springs; NaN above N) and their FE
         values ``omega_free_e<k>_fe`` / ``omega_pd_e<k>_fe``, ``rel_error_free_e1`` and
@@ -210,7 +224,7 @@ def closed_loop_mode_convergence(data: dict, case: str, omega: float, gains: dic
         sysm = closed_loop(arm, omega, g)
         tt = (np.arange(256) + 0.5) * r.period / 256
         averaged = np.asarray(sysm.P(tt), dtype=float)[:, 0].mean(axis=0)
-        rho_e, exact, part, by, top_pe = _slowest_elastic(r, M, arm.n_actuated, averaged)
+        rho_e, log_e, exact, part, by, top_pe = _slowest_elastic(r, M, arm.n_actuated, averaged)
         wf = free_hub_frequencies(d, None, src)
         wp = free_hub_frequencies(d, gains, src)
         row = {"study": study, "case": case, "omega": float(omega), "n_modes": int(n),
@@ -218,10 +232,12 @@ def closed_loop_mode_convergence(data: dict, case: str, omega: float, gains: dic
                "rho_max": float(r.rho_max[0]), "rho_max_error_estimate": float(r.error_estimate[0]),
                "rho_max_elastic_participation": top_pe,
                "rho_elastic": float(abs(rho_e)), "rho_elastic_re": float(rho_e.real), "rho_elastic_im": float(rho_e.imag),
-               "rho_elastic_decay_rate": float(np.log(abs(rho_e)) / r.period) if rho_e != 0 else -np.inf,
+               "rho_elastic_decay_rate": log_e / r.period,
                "rho_elastic_participation": part, "rho_elastic_by": by, "rho_elastic_is_floquet": bool(exact),
                "schur_unresolved": int(r.schur_unresolved[0].sum()),
-               "moduli_residual": float(r.moduli_residual[0]), "liouville_residual": float(r.liouville_residual[0]),
+               # |log prod|rho| - int tr P| (the log form: finite where unresolved multipliers put it far off)
+               "log_moduli_residual": float(abs(r.log_moduli[0].sum() - r.trace_integral[0])),
+               "liouville_residual": float(r.liouville_residual[0]),
                "steps": int(r.steps)}
         for k in range(count):
             row[f"omega_free_e{k + 1}"] = float(wf[k]) if k < wf.size else np.nan
@@ -236,3 +252,38 @@ def closed_loop_mode_convergence(data: dict, case: str, omega: float, gains: dic
     for q in ("rho_max", "rho_elastic"):
         df[f"rel_change_{q}"] = (df[q] / df[q].shift(1) - 1.0).astype(float)
     return df
+
+
+def fig_closed_loop_modes(table: pd.DataFrame, title: str | None = None):
+    """Three panels against N, one line per study and case: the first free-hub elastic frequency over
+    its FE value, :math:`|\\rho|_{\\max}(N) - |\\rho|_{\\max}(1)`, and the slowest elastic multiplier's
+    decay rate :math:`\\ln|\\rho_e|/T` (open markers: estimates)."""
+    from ..report.plots import _new_figure, style_context
+
+    with style_context():
+        fig = _new_figure(rows=1, height=3.6)
+        axes = fig.subplots(1, 3)
+        for (sid, case), sub in table.groupby(["study", "case"], sort=False):
+            label = f"{sid}: Ω = {float(sub['omega'].iloc[0]) / np.pi:g}π"
+            line = axes[1].plot(sub["n_modes"], sub["rho_max"] - sub["rho_max"].iloc[0], marker="o", label=label)[0]
+            est = ~sub["rho_elastic_is_floquet"].astype(bool)
+            axes[2].plot(sub["n_modes"], sub["rho_elastic_decay_rate"], color=line.get_color(), marker="o",
+                         markevery=list(np.flatnonzero(~est.to_numpy())) or None)
+            if est.any():
+                axes[2].plot(sub["n_modes"][est], sub["rho_elastic_decay_rate"][est], ls="none", marker="o",
+                             mfc="none", color=line.get_color())
+        first = table.groupby("study", sort=False)
+        for sid, sub in first:
+            one = sub[sub["case"] == sub["case"].iloc[0]]
+            axes[0].plot(one["n_modes"], one["omega_free_e1"] / one["omega_free_e1_fe"], marker="s", label=sid)
+        axes[0].axhline(1.0, color="0.5", lw=0.8)
+        axes[0].set_ylabel("first elastic frequency, hub free:\nassumed modes / FE")
+        axes[0].legend(fontsize="small")
+        axes[1].set_ylabel(r"$|\rho|_{\max}(N) - |\rho|_{\max}(1)$")
+        axes[2].set_ylabel(r"slowest elastic $\ln|\rho_e|/T$ (1/s)")
+        axes[1].legend(fontsize="x-small", ncols=2)
+        for ax in axes:
+            ax.set_xlabel("assumed modes N")
+            ax.set_xticks(sorted(table["n_modes"].unique()))
+        fig.suptitle(title or "Mode-count convergence with the closed loop's hub (free, with the joint PD)")
+    return fig
