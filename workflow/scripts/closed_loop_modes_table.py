@@ -11,7 +11,9 @@ sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
 table = pd.concat([read_parquet(f) for f in sm.input], ignore_index=True)
 log.info("closed-loop mode convergence:\n%s", table.to_string())
-nulls = tuple(c for c in table.columns if c.startswith(("omega_", "rel_", "rho_elastic_participation")))
+# gains a study's arm does not have are empty in the other studies' rows
+nulls = tuple(c for c in table.columns if c.startswith(("omega_", "rel_", "rho_elastic_participation"))
+              or (c[:2] in ("kp", "kd") and c[2:].isdigit()))
 write_parquet(table, sm.output.parquet, metadata={"note": CLOSED_LOOP_NOTE}, allow_null=nulls)
 write_text(to_markdown(table, "Mode-count convergence, closed loop (hub free, joint PD)") + f"\n{CLOSED_LOOP_NOTE}\n",
            sm.output.markdown)
