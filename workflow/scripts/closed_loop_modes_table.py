@@ -3,9 +3,9 @@
 import pandas as pd
 
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.report.plots import save
+from flexstudy.report.plots import fig_closed_loop_modes, save
 from flexstudy.report.tables import to_markdown
-from flexstudy.response.mode_convergence import CLOSED_LOOP_NOTE, fig_closed_loop_modes
+from flexstudy.response.mode_convergence import CLOSED_LOOP_NOTE
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

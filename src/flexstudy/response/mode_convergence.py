@@ -42,7 +42,7 @@ from ..models.fe_beam import free_hub_reference
 from ..models.modes import clamped_free_roots
 
 __all__ = ["with_mode_count", "free_hub_frequencies", "elastic_participation", "closed_loop_mode_convergence",
-           "CLOSED_LOOP_NOTE", "fig_closed_loop_modes"]
+           "CLOSED_LOOP_NOTE"]
 
 #: The note of the closed-loop mode-convergence table.
 CLOSED_LOOP_NOTE = (
@@ -253,37 +253,3 @@ def closed_loop_mode_convergence(data: dict, case: str, omega: float, gains: dic
         df[f"rel_change_{q}"] = (df[q] / df[q].shift(1) - 1.0).astype(float)
     return df
 
-
-def fig_closed_loop_modes(table: pd.DataFrame, title: str | None = None):
-    """Three panels against N, one line per study and case: the first free-hub elastic frequency over
-    its FE value, :math:`|\\rho|_{\\max}(N) - |\\rho|_{\\max}(1)`, and the slowest elastic multiplier's
-    decay rate :math:`\\ln|\\rho_e|/T` (open markers: estimates)."""
-    from ..report.plots import _new_figure, style_context
-
-    with style_context():
-        fig = _new_figure(rows=1, height=3.6)
-        axes = fig.subplots(1, 3)
-        for (sid, case), sub in table.groupby(["study", "case"], sort=False):
-            label = f"{sid}: Ω = {float(sub['omega'].iloc[0]) / np.pi:g}π"
-            line = axes[1].plot(sub["n_modes"], sub["rho_max"] - sub["rho_max"].iloc[0], marker="o", label=label)[0]
-            est = ~sub["rho_elastic_is_floquet"].astype(bool)
-            axes[2].plot(sub["n_modes"], sub["rho_elastic_decay_rate"], color=line.get_color(), marker="o",
-                         markevery=list(np.flatnonzero(~est.to_numpy())) or None)
-            if est.any():
-                axes[2].plot(sub["n_modes"][est], sub["rho_elastic_decay_rate"][est], ls="none", marker="o",
-                             mfc="none", color=line.get_color())
-        first = table.groupby("study", sort=False)
-        for sid, sub in first:
-            one = sub[sub["case"] == sub["case"].iloc[0]]
-            axes[0].plot(one["n_modes"], one["omega_free_e1"] / one["omega_free_e1_fe"], marker="s", label=sid)
-        axes[0].axhline(1.0, color="0.5", lw=0.8)
-        axes[0].set_ylabel("first elastic frequency, hub free:\nassumed modes / FE")
-        axes[0].legend(fontsize="small")
-        axes[1].set_ylabel(r"$|\rho|_{\max}(N) - |\rho|_{\max}(1)$")
-        axes[2].set_ylabel(r"slowest elastic $\ln|\rho_e|/T$ (1/s)")
-        axes[1].legend(fontsize="x-small", ncols=2)
-        for ax in axes:
-            ax.set_xlabel("assumed modes N")
-            ax.set_xticks(sorted(table["n_modes"].unique()))
-        fig.suptitle(title or "Mode-count convergence with the closed loop's hub (free, with the joint PD)")
-    return fig

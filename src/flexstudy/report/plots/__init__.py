@@ -15,6 +15,7 @@ module / function                 figures
   :func:`fig_tip_path`            single-link Fig. 4, T-R Figs. 10-12
   :func:`fig_torque`              single-link Fig. 5, T-R Figs. 13-15
   :func:`fig_transient`           T-R Figs. 3-6
+  :func:`fig_closed_loop_modes`   mode-count convergence with the closed loop's hub
 :mod:`.maps`                      stability studies
   :func:`fig_stability_map`       :math:`|\\rho|_{\\max}` over a gain grid
   :func:`fig_case_stability`      the same with one case's marks (Taguchi path, gains)
@@ -54,6 +55,7 @@ _LAZY = {
     "new_figure": "style", "_new_figure": "style", "save": "style",
     "fig_mean_snr": "taguchi", "fig_taguchi_convergence": "taguchi",
     "fig_periodic": "response", "fig_transient": "response", "fig_tip_path": "response", "fig_torque": "response",
+    "fig_closed_loop_modes": "response",
     "fig_stability_map": "maps", "fig_case_stability": "maps", "fig_omega_sweep": "maps",
     "unstable_intervals": "maps",
     "fig_schedule": "design", "fig_robustness": "design", "fig_fastest_decay": "design",

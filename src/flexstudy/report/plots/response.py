@@ -13,7 +13,7 @@ from . import layout as L
 from .style import FLEXIBLE, RIGID, TITLE_HEIGHT, new_figure, style_context
 
 __all__ = ["fig_periodic", "fig_transient", "fig_tip_path", "fig_torque", "draw_periodic", "draw_transient",
-           "draw_tip_path", "draw_torque"]
+           "draw_tip_path", "draw_torque", "fig_closed_loop_modes"]
 
 
 def _coordinate_figure(cases: dict, quantities: Sequence[str], labels, units, title, default_title,
@@ -329,3 +329,40 @@ def draw_torque(tables, labels, title=None) -> Figure:
         raise ConfigError(f"figure kind 'torque': the tables have {n_act} actuator columns tau1..; the arm's "
                           f"model names {len(fl)} forces ({fl})")
     return fig_torque(_titled(data, tables), fl, fu, title=title)
+
+
+def fig_closed_loop_modes(table: pd.DataFrame, title: str | None = None):
+    """Three panels against N, one line per study and case: the first free-hub elastic frequency over
+    its FE value, :math:`|\\rho|_{\\max}(N) - |\\rho|_{\\max}(1)`, and the slowest elastic multiplier's
+    decay rate :math:`\\ln|\\rho_e|/T` (open markers: estimates)."""
+    with style_context():
+        fig = new_figure(rows=1, height=4.6)
+        axes = fig.subplots(1, 3)
+        studies = list(dict.fromkeys(table["study"]))
+        for (sid, case), sub in table.groupby(["study", "case"], sort=False):
+            label = f"{sid}: Ω = {float(sub['omega'].iloc[0]) / np.pi:g}π"
+            ls = ("-", "--", ":", "-.")[studies.index(sid) % 4]  # one line style per study
+            line = axes[1].plot(sub["n_modes"], sub["rho_max"] - sub["rho_max"].iloc[0], marker="o", ls=ls,
+                                label=label)[0]
+            est = ~sub["rho_elastic_is_floquet"].astype(bool)
+            axes[2].plot(sub["n_modes"], sub["rho_elastic_decay_rate"], color=line.get_color(), marker="o", ls=ls,
+                         markevery=list(np.flatnonzero(~est.to_numpy())) or None)
+            if est.any():
+                axes[2].plot(sub["n_modes"][est], sub["rho_elastic_decay_rate"][est], ls="none", marker="o",
+                             mfc="none", color=line.get_color())
+        first = table.groupby("study", sort=False)
+        for sid, sub in first:
+            one = sub[sub["case"] == sub["case"].iloc[0]]
+            axes[0].plot(one["n_modes"], one["omega_free_e1"] / one["omega_free_e1_fe"], marker="s", label=sid)
+        axes[0].axhline(1.0, color="0.5", lw=0.8)
+        axes[0].set_ylabel("first elastic frequency, hub free:\nassumed modes / FE")
+        axes[0].legend(fontsize="small")
+        axes[1].set_ylabel(r"$|\rho|_{\max}(N) - |\rho|_{\max}(1)$")
+        axes[2].set_ylabel(r"slowest elastic $\ln|\rho_e|/T$ (1/s)")
+        handles, labels = axes[1].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize="x-small")
+        for ax in axes:
+            ax.set_xlabel("assumed modes N")
+            ax.set_xticks(sorted(table["n_modes"].unique()))
+        fig.suptitle(title or "Mode-count convergence with the closed loop's hub (free, with the joint PD)")
+    return fig
