@@ -54,13 +54,27 @@ Arithmetic
       propagator so far; the period is processed in blocks of steps whose pieces stay
       in cache while the kernel runs through the entries of equal step count.
 
+All multipliers
+    ``eigvals`` of the explicit product is backward stable for :math:`\\Phi` as a whole, so
+    multipliers below about :math:`10^{-16}|\\rho|_{\\max}` are round-off.  With
+    ``all_multipliers=True`` they come instead from the step maps of the accepted count by the
+    periodic Schur decomposition (:mod:`flexstudy.engine.periodic_schur`), each to relative
+    accuracy.  Its factors are runs of consecutive step maps (:func:`periodic_factors`): a run's
+    condition number enters the error of the small multipliers (about
+    :math:`\\epsilon\\cdot\\text{factors}\\cdot\\kappa`), so runs are kept short enough that
+    :math:`\\kappa \\le 10^4` where the step count allows, and between 32 and 1024 factors.
+
 Diagnostics returned with every result: the Liouville residual
 :math:`|\\prod \\det / \\exp(\\int_0^T \\mathrm{tr} P\\,dt) - 1|`, each step determinant
 taken by LU of the Taylor factor :math:`T \\approx e^{\\Omega/2^s}` of its exponential
 (:math:`\\log|\\det e^{\\Omega}| = 2^s \\log|\\det T|`, exact for :math:`T^{2^s}`; T is well
 conditioned however stiff the step, where an LU of the squared propagator would lose its
 small singular values, e.g. :math:`e^{-3000}` over the period on the stiff closed loops),
-the trace integral by composite Gauss-Legendre quadrature (8 nodes per panel).
+the trace integral by composite Gauss-Legendre quadrature (8 nodes per panel).  The residual
+detects an error of the trace quadrature or of a step determinant; it cannot detect lost small
+multipliers (:math:`\\det e^{\\Omega} = e^{\\mathrm{tr}\\,\\Omega}` holds whatever ``eigvals`` of the
+product returns): ``moduli_residual``, the product of the periodic Schur moduli against
+:math:`\\exp\\int\\mathrm{tr}P`, does.
 
 The system protocol
     Any object with ``period`` (s), ``batch`` (B), ``P(t)`` (``t`` of shape
@@ -94,7 +108,7 @@ __all__ = [
     "propagators",
     "required_steps",
     "tree_product",
-    "periodic_multipliers",
+    "periodic_factors",
 ]
 
 #: Default requested accuracy of |rho|max (designs and tables; maps and sweeps use 1e-7).
@@ -938,81 +952,3 @@ def _periodic_spectra(eng, steps):
         mult[b], logmod[b], unres[b] = product_eigvals(fac)
         nfac[b] = fac.shape[0]
     return mult, logmod, nfac, unres
-
-
-def periodic_multipliers(system, steps: int, method: str = "magnus4", context: str = ""):
-    """All multipliers of ``system`` at a fixed step count by the periodic Schur decomposition of its step maps.
-
-    Returns
-    -------
-    multipliers : ndarray, complex, shape (B, m)
-        Sorted by decreasing modulus.
-    log_moduli : ndarray, shape (B, m)
-    """
-    if int(steps) != steps or steps < 1:
-        raise ConfigError(f"`steps` must be a whole number >= 1; got {steps!r}")
-    eng = _Engine(system, _method(method), context)
-    mult, logmod, _, _ = _periodic_spectra(eng, np.full(eng.batch, int(steps)))
-    return mult, logmod
-
-
-def monodromy(P, period: float, steps: int, method: str = "magnus4", trace=None, context: str = "") -> FloquetResult:
-    """Monodromy matrix and multipliers of :math:`\\dot x = P(t)x` with a fixed step count.
-
-    The engine of :func:`solve_floquet` with ``steps`` given, for a plain function.
-
-    Parameters
-    ----------
-    P : callable
-        ``P(t)``, ``t`` shape (nt,), returns (nt, B, m, m) (or (nt, m, m) for one system).
-    period : float
-        :math:`T`, s.
-    steps : int
-        Magnus steps per period.
-    method : str
-        A name of :data:`METHODS`.
-    trace : callable, optional
-        ``trace(t)`` returning (nt, B) values of :math:`\\mathrm{tr}P`; default: the trace of ``P(t)``.
-    context : str
-        Text naming the case for error messages.
-    """
-    return solve_floquet(FunctionSystem(P, period, trace), method=method, steps=steps, context=context)
-
-
-def required_steps(system, min_steps: int = 16, theta: float = 12.0, method: str = "magnus4",
-                   context: str = "") -> np.ndarray:
-    """Steps per period for each batch entry so that :math:`h\\,\\max_t\\rho(P(t)) \\le \\theta` (the stiffness rule).
-
-    With this step the fastest decaying component of a step propagator,
-    :math:`e^{-h|\\lambda|} \\ge e^{-\\theta}`, is still resolved in double precision, so
-    the propagators keep their determinants (the Liouville check holds) and the
-    commutator terms of the Magnus exponent stay bounded.  The spectral radius is
-    sampled at 64 points per period; the count is at least ``min_steps`` and on
-    the engine's step grid (:math:`c\\,2^k`, :math:`c = 8..15`).
-
-    Returns
-    -------
-    ndarray of int, shape (B,)
-    """
-    eng = _Engine(system, _method(method), context)
-    return _round_steps(np.maximum(int(min_steps), eng.stiff_steps(theta)[0]))
-
-
-def propagators(system, t0: float, t1: float, intervals: int, substeps: int, method: str = "magnus4",
-                context: str = "") -> np.ndarray:
-    """Propagators of consecutive output intervals of [t0, t1], ``substeps`` Magnus steps each.
-
-    Used for responses on a time grid (:mod:`flexstudy.response.periodic`): interval ``k``
-    maps :math:`x(t_k)` to :math:`x(t_{k+1})`, :math:`t_k = t_0 + k(t_1 - t_0)/\\text{intervals}`.
-
-    Returns
-    -------
-    ndarray, shape (B, intervals, m, m)
-    """
-    if int(intervals) != intervals or intervals < 1 or int(substeps) != substeps or substeps < 1:
-        raise ConfigError(f"`intervals` and `substeps` must be whole numbers >= 1; got {intervals!r}, {substeps!r}")
-    eng = _Engine(system, _method(method), context)
-    out = eng.products(np.arange(eng.batch), float(t0), float(t1), int(intervals) * int(substeps),
-                       group=int(substeps))
-    eng._check(out, "interval propagator")
-    return eng.unscale(out)
