@@ -952,3 +952,64 @@ def _periodic_spectra(eng, steps):
         mult[b], logmod[b], unres[b] = product_eigvals(fac)
         nfac[b] = fac.shape[0]
     return mult, logmod, nfac, unres
+
+def monodromy(P, period: float, steps: int, method: str = "magnus4", trace=None, context: str = "") -> FloquetResult:
+    """Monodromy matrix and multipliers of :math:`\\dot x = P(t)x` with a fixed step count.
+
+    The engine of :func:`solve_floquet` with ``steps`` given, for a plain function.
+
+    Parameters
+    ----------
+    P : callable
+        ``P(t)``, ``t`` shape (nt,), returns (nt, B, m, m) (or (nt, m, m) for one system).
+    period : float
+        :math:`T`, s.
+    steps : int
+        Magnus steps per period.
+    method : str
+        A name of :data:`METHODS`.
+    trace : callable, optional
+        ``trace(t)`` returning (nt, B) values of :math:`\\mathrm{tr}P`; default: the trace of ``P(t)``.
+    context : str
+        Text naming the case for error messages.
+    """
+    return solve_floquet(FunctionSystem(P, period, trace), method=method, steps=steps, context=context)
+
+
+def required_steps(system, min_steps: int = 16, theta: float = 12.0, method: str = "magnus4",
+                   context: str = "") -> np.ndarray:
+    """Steps per period for each batch entry so that :math:`h\\,\\max_t\\rho(P(t)) \\le \\theta` (the stiffness rule).
+
+    With this step the fastest decaying component of a step propagator,
+    :math:`e^{-h|\\lambda|} \\ge e^{-\\theta}`, is still resolved in double precision, so
+    the propagators keep their determinants (the Liouville check holds) and the
+    commutator terms of the Magnus exponent stay bounded.  The spectral radius is
+    sampled at 64 points per period; the count is at least ``min_steps`` and on
+    the engine's step grid (:math:`c\\,2^k`, :math:`c = 8..15`).
+
+    Returns
+    -------
+    ndarray of int, shape (B,)
+    """
+    eng = _Engine(system, _method(method), context)
+    return _round_steps(np.maximum(int(min_steps), eng.stiff_steps(theta)[0]))
+
+
+def propagators(system, t0: float, t1: float, intervals: int, substeps: int, method: str = "magnus4",
+                context: str = "") -> np.ndarray:
+    """Propagators of consecutive output intervals of [t0, t1], ``substeps`` Magnus steps each.
+
+    Used for responses on a time grid (:mod:`flexstudy.response.periodic`): interval ``k``
+    maps :math:`x(t_k)` to :math:`x(t_{k+1})`, :math:`t_k = t_0 + k(t_1 - t_0)/\\text{intervals}`.
+
+    Returns
+    -------
+    ndarray, shape (B, intervals, m, m)
+    """
+    if int(intervals) != intervals or intervals < 1 or int(substeps) != substeps or substeps < 1:
+        raise ConfigError(f"`intervals` and `substeps` must be whole numbers >= 1; got {intervals!r}, {substeps!r}")
+    eng = _Engine(system, _method(method), context)
+    out = eng.products(np.arange(eng.batch), float(t0), float(t1), int(intervals) * int(substeps),
+                       group=int(substeps))
+    eng._check(out, "interval propagator")
+    return eng.unscale(out)
