@@ -28,7 +28,8 @@ __all__ = ["check_config", "check_sweeps", "resolve_study", "resolve_schedule", 
 #: table names the workflow writes itself (results/tables/<name>.parquet)
 #: tables of the design analyses (issue 12), aggregated over every study
 DESIGN_TABLES = ("robustness", "robustness_limits", "fastest_decay")
-RESERVED_TABLES = frozenset({"verification", "fidelity", "fidelity_hifi", "mode_convergence", *DESIGN_TABLES})
+RESERVED_TABLES = frozenset({"verification", "fidelity", "fidelity_hifi", "mode_convergence", "closed_loop_modes",
+                             *DESIGN_TABLES})
 #: figure names the workflow writes itself (results/figures/<name>.png)
 RESERVED_FIGURES = frozenset({"mode_convergence"})
 
@@ -219,6 +220,10 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
             raise ConfigError(f"{source}: {where}.arm: expected an existing arm file; got {study['arm']!r}")
         arm = load_arm(arm_path)
         arms[sid] = arm
+        clm = study.get("closed_loop_modes")
+        if clm and "arm" in clm and not arm_file_path(clm["arm"], root).is_file():
+            raise ConfigError(f"{source}: {where}.closed_loop_modes.arm: expected an existing arm file; "
+                              f"got {clm['arm']!r}")
         for cid in study["cases"]:
             c = resolve_study(study, cid)
             key = f"{where}.cases.{cid}"
