@@ -15,7 +15,8 @@ stability of the arm is that of this orbit: the eigenvalues (multipliers
 
 Shooting
 --------
-The orbit is the root of :math:`G(x_0) = x(T; x_0) - x_0`.  Newton's step solves
+The orbit is the root of :math:`G(x_0) = x(T; x_0) - x_0`.  Newton's step (see
+Segments below for the form actually solved) is
 :math:`(I - \\Phi)\\,\\Delta = G(x_0)`, :math:`x_0 \\leftarrow x_0 + \\Delta`, with
 :math:`\\Phi` from the **variational equations** integrated with the orbit,
 
@@ -25,13 +26,14 @@ The orbit is the root of :math:`G(x_0) = x(T; x_0) - x_0`.  Newton's step solves
 
 (:math:`J = \\partial f/\\partial x`, :math:`s` for Liouville's identity
 :math:`\\det\\Phi(T) = e^{s(T)}`).  Every stage of the integrator evaluates
-:math:`f` at the stage state and at the 2m states :math:`x \\pm \\epsilon_j e_j` in
-one vectorized call; :math:`J` is the central difference of :math:`f` (relative step
-:math:`\\epsilon_j = 10^{-5}\\max(1, |x_j|)`; truncation error :math:`O(\\epsilon^2)`,
-about 1e-10 relative, since f is smooth), so the monodromy is that of the
-discretized variational system, not a difference of perturbed trajectories.
-The start is the linear periodic response at t = 0
-(:func:`flexstudy.response.periodic.periodic_response`).
+:math:`f` at the stage state and at the 4m states :math:`x \\pm \\epsilon_j e_j`,
+:math:`x \\pm 2\\epsilon_j e_j` in one vectorized call; :math:`J` is the fourth-order
+central difference of :math:`f` (:math:`\\epsilon_j = 10^{-4}\\max(1, |x_j|)`;
+truncation error :math:`O(\\epsilon^4)`, rounding about 1e-12 relative), so the
+monodromy is that of the discretized variational system, not a difference of
+perturbed trajectories.  The default start is the rigid motion, y = 0: the first
+Newton step from it is the periodic response of the linearization about the
+orbit through y = 0, i.e. nearly the papers' linear periodic response.
 
 Integrator and tolerances
 -------------------------
@@ -40,9 +42,10 @@ Dormand-Prince 8(5,3) tableau used as a fixed-step method) on the orbit, the
 variational and the trace equations together, N steps per period.  The
 tolerances are met as follows:
 
-* on :math:`x_0` (``x0_tol``, default 1e-10): Newton stops when the scaled
+* on :math:`x_0` (``x0_tol``, default 1e-9): Newton stops when the scaled
   periodicity residual :math:`\\max_i |G_i|/s_i` and the last Newton step are below
-  ``x0_tol`` (:math:`s_i` the amplitude of component i over the orbit, floor 1e-12);
+  ``x0_tol`` (:math:`s_i` the amplitude of component i over the orbit, floor 1e-12),
+  the correction computed from the last integration, so no extra period is integrated;
 * on the multipliers (``multiplier_tol``, default 1e-8 absolute): after
   convergence with N steps, x(T) and the multipliers are recomputed with N/2
   steps; for an order-8 method the error of the N-step result is about the
@@ -50,12 +53,24 @@ tolerances are met as follows:
   above its tolerance, N is doubled and Newton resumed from the current
   :math:`x_0`.
 
+Segments
+--------
+The period is cut into K segments (``segments``, default 16) integrated side by
+side as one batch, so one period costs N/K sequential steps instead of N (the
+vector field's cost is dominated by the per-call overhead, not the batch size).
+The unknowns are the segment starts :math:`S_k`, the equations the joins
+:math:`R_k = x_k(\text{end}) - S_{k+1} = 0` (k mod K), and the Newton step is
+condensed onto the start state (:func:`newton_step`): with
+:math:`\Phi = \Phi_{K-1}\cdots\Phi_0`, :math:`(I - \Phi)\Delta_0 = r`; K = 1 is single
+shooting on :math:`G(x_0) = x(T; x_0) - x_0`.  At convergence the segments join
+into one orbit, and its monodromy is the product of the segment matrices.
+
 Fallbacks
 ---------
 If a full Newton step does not reduce the residual it is halved (damped Newton,
-up to 10 times).  If damped Newton stalls, multiple shooting on K segments
-(block-bidiagonal Newton with each segment's variational matrix) is tried.
-When neither converges, :class:`PeriodicOrbit` carries ``converged = False``
+up to 10 times).  If damped Newton stalls, Newton is restarted with 4K segments
+(shorter segments: less nonlinearity per segment), ``method =
+"multiple_shooting"``.  When neither converges, :class:`PeriodicOrbit` carries ``converged = False``
 and ``reason`` says why; nothing is silently returned as an orbit.
 
 Parameters of the problem
@@ -98,7 +113,7 @@ __all__ = [
 _LOG = logging.getLogger("flexstudy.response.orbits")
 
 #: Tolerances and limits of :func:`periodic_orbit` (an absent key means these).
-ORBIT_DEFAULTS = {"x0_tol": 1e-10, "multiplier_tol": 1e-8, "max_newton": 12, "min_steps": 64,
+ORBIT_DEFAULTS = {"x0_tol": 1e-9, "multiplier_tol": 1e-8, "max_newton": 12, "min_steps": 64,
                   "max_steps": 16384, "segments": 16}
 
 # the 12 stages of the order-8 Dormand-Prince tableau, used as a fixed-step method
@@ -107,7 +122,7 @@ _A = np.asarray(_dop.A[:_S, :_S], dtype=float)
 _B = np.asarray(_dop.B, dtype=float)
 _C = np.asarray(_dop.C[:_S], dtype=float)
 _ORDER = 8
-_FD_REL = 1e-5
+_FD_REL = 1e-4
 
 
 def _scaled_arm(arm, amplitude: float):
@@ -275,7 +290,7 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     kp = np.empty((_S, K, m, m))
     kt = np.empty((_S, K))
     eye = np.eye(m)
-    cols = 1 + 2 * m
+    cols = 1 + 4 * m
     for i in range(steps):
         for s in range(_S):
             xs = x + h * np.tensordot(_A[s, :s], kx[:s], axes=1) if s else x
@@ -283,10 +298,12 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
             eps = _FD_REL * np.maximum(1.0, np.abs(xs))  # (K, m)
             X = np.empty((m, K, cols))
             X[:, :, 0] = xs.T
-            X[:, :, 1:m + 1] = (xs[:, :, None] + eye[None] * eps[:, None, :]).transpose(1, 0, 2)
-            X[:, :, m + 1:] = (xs[:, :, None] - eye[None] * eps[:, None, :]).transpose(1, 0, 2)
+            for c, sgn in enumerate((1.0, -1.0, 2.0, -2.0)):
+                X[:, :, 1 + c * m:1 + (c + 1) * m] = (xs[:, :, None] + sgn * eye[None] * eps[:, None, :]).transpose(1, 0, 2)
             F = field(r, X.reshape(m, K * cols)).reshape(m, K, cols)
-            J = ((F[:, :, 1:m + 1] - F[:, :, m + 1:]) / (2.0 * eps[None, :, :])).transpose(1, 0, 2)  # (K, m, m)
+            Fp, Fm = F[:, :, 1:m + 1], F[:, :, m + 1:2 * m + 1]
+            F2p, F2m = F[:, :, 2 * m + 1:3 * m + 1], F[:, :, 3 * m + 1:]
+            J = ((8.0 * (Fp - Fm) - (F2p - F2m)) / (12.0 * eps[None, :, :])).transpose(1, 0, 2)  # (K, m, m)
             kx[s] = F[:, :, 0].T
             ps = eye + h * np.tensordot(_A[s, :s], kp[:s], axes=1) if s else np.broadcast_to(eye, (K, m, m))
             kp[s] = J @ ps
@@ -450,16 +467,17 @@ def _solve(field, S, steps, tol, max_newton, log):
     run, R, resid = _evaluate(field, S, steps)
     if R is None:
         return S, run, np.inf, 1, False, f"the integration with {steps * S.shape[0]} steps per period is not finite"
-    damped, it, step_norm = False, 1, np.inf
+    damped, it = False, 1
     while True:
-        if resid < tol and step_norm < tol:
-            return S, run, resid, it, damped, ""
-        if it >= max_newton:
-            return S, run, resid, it, damped, f"no convergence in {max_newton} Newton iterations (residual {resid:.3e})"
         try:
             d = newton_step(run["phi"], R)
         except np.linalg.LinAlgError:
             return S, run, resid, it, damped, "I - monodromy is singular (a multiplier at 1)"
+        # converged: the defect and the Newton correction it implies (no further integration) below tol
+        if resid < tol and float(np.max(np.abs(d) / _scale(run["states"]))) < tol:
+            return S, run, resid, it, damped, ""
+        if it >= max_newton:
+            return S, run, resid, it, damped, f"no convergence in {max_newton} Newton iterations (residual {resid:.3e})"
         lam, accepted = 1.0, False
         for _ in range(11):
             Sn = S + lam * d
@@ -472,9 +490,8 @@ def _solve(field, S, steps, tol, max_newton, log):
             damped = True
         if not accepted:
             return S, run, resid, it, damped, f"damped Newton stalled at residual {resid:.3e} (10 halvings)"
-        step_norm = float(np.max(np.abs(lam * d) / _scale(rn["states"])))
         S, run, R, resid = Sn, rn, Rn, resn
-        log.debug("newton: residual %.3e, step %.3e (lambda %.3g)", resid, step_norm, lam)
+        log.debug("newton: residual %.3e (lambda %.3g)", resid, lam)
 
 
 def _linear_starts(arm, omega, gains, amplitude, K):
@@ -518,7 +535,7 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
     gains : dict or None
         One gain set.
     x0 : array_like (m,), optional
-        Start of Newton; default the linear periodic response at t = 0.
+        Start of Newton; default the rigid motion (y = 0, module docstring).
     amplitude : float
         Scale of the reference motion (:func:`orbit_problem`).
     x0_tol, multiplier_tol : float
@@ -559,8 +576,8 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
     if starts is not None:
         S = np.asarray(starts, dtype=float).copy()
         K = S.shape[0]
-    elif x0 is None:
-        S = _linear_starts(arm, f.omega, f.gains, amplitude, K)
+    elif x0 is None:  # the rigid motion, y = 0: the first Newton step is the linear periodic response
+        S = np.zeros((K, m))
     else:
         x = np.asarray(x0, dtype=float).copy()
         if x.shape != (m,) or not np.all(np.isfinite(x)):
@@ -614,7 +631,12 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
             reason = (f"error estimates (multipliers {mu_err:.2e}, x(T) {x_err:.2e}) above tolerance at "
                       f"max_steps = {max_steps}")
             break
-        per *= 2
+        # the error falls as N^-8: the doublings that bring both estimates below their tolerances
+        worst = max(mu_err / multiplier_tol, x_err / x0_tol)
+        doublings = int(np.clip(np.ceil(np.log2(worst) / _ORDER + 1e-9), 1, 4)) if np.isfinite(worst) else 1
+        while doublings and 2 * per * K <= max_steps:
+            per *= 2
+            doublings -= 1
     phi = monodromy(run["phi"])
     mult = _sorted(np.linalg.eigvals(phi)) if np.all(np.isfinite(phi)) else np.full(m, np.nan + 0j)
     mu_max = float(np.abs(mult[0]))

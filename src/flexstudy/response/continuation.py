@@ -1,0 +1,505 @@
+"""Pseudo-arclength continuation of the closed loop's periodic orbit, with its bifurcations.
+
+A branch of T-periodic orbits of :mod:`flexstudy.response.orbits` is followed
+in one parameter p: :math:`\\Omega/\\pi`, a gain (``gains.kp1``) or a numeric arm
+parameter (``parameters.payload_mass``).  The unknowns are the K segment start
+states S and p, :math:`u = (S, p)`, in scaled form (each state component divided
+by its amplitude on the starting orbit, p by the width of the range), and the
+equations are the segment joins of :func:`flexstudy.response.orbits.flow`,
+
+.. math::
+    R_k(S, p) = x_k(\\text{end}; S_k, p) - S_{k+1} = 0,\\qquad k = 0..K-1 \\ (\\text{mod } K),
+
+with the Jacobian :math:`[\\partial R/\\partial S \\mid \\partial R/\\partial p]` from the
+variational equations (:math:`\\Phi_k` on the block diagonal, :math:`-I` beside it)
+and the parameter sensitivity :math:`\\dot z = Jz + \\partial f/\\partial p` integrated
+with them.
+
+Predictor-corrector
+-------------------
+From a point :math:`u_j` with unit tangent :math:`t_j` (the null vector of the
+Jacobian, oriented like :math:`t_{j-1}`), the predictor is :math:`u_j + \\Delta s\\, t_j`
+and the corrector is Newton on :math:`R(u) = 0`, :math:`t_j\\cdot(u - u_{pred}) = 0`
+(Keller's pseudo-arclength), which passes folds.  Step control: a corrector
+that converges in at most 3 iterations grows :math:`\\Delta s` by 1.3 up to
+``ds_max``; one that fails halves it, down to ``ds_min`` (the branch then stops
+with the reason recorded).
+
+Bifurcations
+------------
+Test functions of the multipliers :math:`\\mu_i` of each point, as in MatCont:
+
+* fold (a multiplier through +1, the branch turns back): :math:`\\psi_F = t_p`, the
+  parameter component of the tangent;
+* period doubling (a real multiplier through -1): :math:`\\psi_{PD} = \\prod_i (1 + \\mu_i)`;
+* Neimark-Sacker (a complex pair through :math:`|\\mu| = 1`):
+  :math:`\\psi_{NS} = \\prod_{i<j}(\\mu_i\\mu_j - 1)`, accepted only if the critical pair
+  is complex (a real pair with :math:`\\mu_i\\mu_j = 1` is a neutral saddle, not a bifurcation).
+
+A sign change between two points is located by the Illinois (regula falsi)
+iteration on the chord between them: each trial point is corrected onto the
+branch in the hyperplane orthogonal to the chord, until the bracket in p is
+narrower than ``locate_tol`` (1e-7 in the parameter's unit).  After a period
+doubling the T-periodic branch continues (unstable); the 2T orbit that branches
+off is not followed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..engine.stability import floquet
+from ..errors import ConfigError
+from .orbits import ORBIT_DEFAULTS, OrbitField, _scale, _sorted, flow, monodromy, orbit_problem, periodic_orbit, \
+    _stable_steps
+
+__all__ = [
+    "CONTINUATION_DEFAULTS",
+    "FunctionField",
+    "Branch",
+    "parameter_family",
+    "check_continuation",
+    "continue_orbits",
+    "test_functions",
+    "arm_continuation",
+]
+
+_LOG = logging.getLogger("flexstudy.response.continuation")
+
+#: Settings of a continuation (an absent key means these); ``ds`` in units of the range width.
+CONTINUATION_DEFAULTS = {"ds": 0.02, "ds_min": 1e-5, "ds_max": 0.05, "max_points": 200, "locate_tol": 1e-7,
+                         "corrector_tol": 1e-10, "max_corrector": 8, "direction": 1}
+
+BIFURCATION_TYPES = ("fold", "period_doubling", "neimark_sacker")
+
+
+class FunctionField:
+    """A T-periodic vector field given as a function, in the protocol of :class:`OrbitField`.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, X)`` with t of shape (k,) (s) and X of shape (m, k), returning (m, k).
+    period : float
+        T (s).
+    m : int
+        State dimension.
+    """
+
+    def __init__(self, rhs, period: float, m: int):
+        self.rhs, self.period, self.m = rhs, float(period), int(m)
+        self.omega = 2.0 * np.pi / self.period
+        self.gains, self.arm = {}, None
+
+    def nodes(self, tau0: float, tau1: float, steps: int):
+        from .orbits import _C
+        h = (tau1 - tau0) / steps
+        tau = tau0 + h * (np.arange(steps)[:, None] + _C[None, :])
+        return ((tau * self.period)[..., None],)
+
+    def __call__(self, ref, X):
+        t = np.broadcast_to(np.asarray(ref[0], dtype=float).reshape(-1), (X.shape[1],))
+        return self.period * self.rhs(t, X)
+
+    def peak(self, t, states):
+        """Amplitude of an orbit: max |x_1|."""
+        return float(np.max(np.abs(states[:, 0])))
+
+
+def _arm_peak(field: OrbitField):
+    def peak(t, states):
+        qR = field.arm.fundamental(t, field.omega)[0]
+        return float(np.max(np.abs(field.arm.mode_tip_deflection(qR + states[:, :field.n]))))
+    return peak
+
+
+def parameter_family(arm, omega: float, gains: dict, path: str, source: str = "continuation"):
+    """The vector field as a function of one parameter.
+
+    Parameters
+    ----------
+    arm : ArmModel
+    omega : float
+        rad/s (held fixed unless ``path`` is ``omega_over_pi``).
+    gains : dict
+        One gain set (held fixed except the one named by ``path``).
+    path : str
+        ``"omega_over_pi"``, ``"gains.<name>"`` (a name of ``arm.gain_names``) or
+        ``"parameters.<name>"`` (a numeric key of the arm's parameters other than ``length``,
+        on which the modal constants depend).
+    source : str
+        Where the path came from, for messages.
+
+    Returns
+    -------
+    make : callable
+        ``make(p) -> OrbitField``.
+    p0 : float
+        The parameter's value at (arm, omega, gains).
+    linear : callable
+        ``linear(p) -> float``, :math:`|\\rho|_{\\max}` of the linearization at p.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` and the path, on an unknown path.
+    """
+    g = {k: float(np.atleast_1d(v)[0]) for k, v in gains.items()}
+    kind, _, name = str(path).partition(".")
+
+    def lin(a, om, gg):
+        return float(floquet(a, om, {k: np.array([v]) for k, v in gg.items()}).rho_max[0])
+
+    if path == "omega_over_pi":
+        return (lambda p: orbit_problem(arm, p * np.pi, g)), omega / np.pi, (lambda p: lin(arm, p * np.pi, g))
+    if kind == "gains" and name in arm.gain_names:
+        return ((lambda p: orbit_problem(arm, omega, {**g, name: p})), g[name],
+                (lambda p: lin(arm, omega, {**g, name: p})))
+    params = getattr(arm, "params", {}) or {}
+    if kind == "parameters" and name in params and name != "length" and isinstance(params[name], (int, float)):
+        def with_p(p):
+            return dataclasses.replace(arm, params={**params, name: float(p)})
+        return ((lambda p: orbit_problem(with_p(p), omega, g)), float(params[name]),
+                (lambda p: lin(with_p(p), omega, g)))
+    allowed = ["omega_over_pi"] + [f"gains.{k}" for k in arm.gain_names] + \
+        [f"parameters.{k}" for k, v in params.items() if k != "length" and isinstance(v, (int, float))]
+    raise ConfigError(f"{source}: `parameter`: expected one of {allowed}; got {path!r}")
+
+
+def check_continuation(spec: dict, p0: float, source: str = "continuation") -> dict:
+    """Library check of a continuation's settings (the workflow's schema checks the same).
+
+    Parameters
+    ----------
+    spec : dict
+        ``range`` [p_min, p_max] and the optional keys of :data:`CONTINUATION_DEFAULTS`.
+    p0 : float
+        The start's parameter value, which the range must contain.
+    source : str
+        The key path, for messages.
+
+    Returns
+    -------
+    dict
+        The settings with the defaults filled in.
+
+    Raises
+    ------
+    ConfigError
+    """
+    out = {**CONTINUATION_DEFAULTS, **{k: v for k, v in spec.items() if k in CONTINUATION_DEFAULTS}}
+    rng = spec.get("range")
+    if not (isinstance(rng, (list, tuple)) and len(rng) == 2 and all(np.isfinite(float(v)) for v in rng)
+            and float(rng[0]) < float(rng[1])):
+        raise ConfigError(f"{source}.range: expected [min, max] with min < max; got {rng!r}")
+    lo, hi = float(rng[0]), float(rng[1])
+    if not lo <= p0 <= hi:
+        raise ConfigError(f"{source}.range: must contain the start value {p0:.6g} of the parameter; got [{lo}, {hi}]")
+    for key in ("ds", "ds_min", "ds_max", "locate_tol", "corrector_tol"):
+        v = out[key]
+        if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            raise ConfigError(f"{source}.{key}: expected a number > 0; got {v!r}")
+    if not out["ds_min"] <= out["ds"] <= out["ds_max"]:
+        raise ConfigError(f"{source}: expected ds_min <= ds <= ds_max; got {out['ds_min']}, {out['ds']}, "
+                          f"{out['ds_max']}")
+    if int(out["max_points"]) < 2 or int(out["max_corrector"]) < 1:
+        raise ConfigError(f"{source}: expected max_points >= 2 and max_corrector >= 1; got {out['max_points']}, "
+                          f"{out['max_corrector']}")
+    if out["direction"] not in (1, -1):
+        raise ConfigError(f"{source}.direction: expected 1 or -1; got {out['direction']!r}")
+    out["range"] = [lo, hi]
+    return out
+
+
+def test_functions(mult, tangent_p: float) -> dict:
+    """The fold, period-doubling and Neimark-Sacker test functions of one point (module docstring)."""
+    mu = np.asarray(mult, dtype=complex)
+    i, j = np.triu_indices(mu.size, 1)
+    return {"fold": float(tangent_p), "period_doubling": float(np.real(np.prod(1.0 + mu))),
+            "neimark_sacker": float(np.real(np.prod(mu[i] * mu[j] - 1.0)))}
+
+
+@dataclass
+class Branch:
+    """A continued branch: ``points`` (one row per point) and ``bifurcations`` (one row per located point)."""
+
+    points: pd.DataFrame
+    bifurcations: pd.DataFrame
+    stop: str
+
+
+class _Problem:
+    """The scaled continuation equations of one family."""
+
+    def __init__(self, make, p0, width, K, per, sc):
+        self.make, self.p0, self.width, self.K, self.per, self.sc = make, p0, width, K, per, sc
+        self.m = sc.size
+
+    def p_of(self, u):
+        return self.p0 + u[-1] * self.width
+
+    def state(self, u):
+        return u[:-1].reshape(self.K, self.m) * self.sc
+
+    def evaluate(self, u):
+        p = self.p_of(u)
+        d = 1e-6 * self.width
+        f, fp, fm = self.make(p), self.make(p + d), self.make(p - d)
+        S = self.state(u)
+        run = flow(f, S, self.per, self.K, sensitivity=(fp, fm, d))
+        if not (np.all(np.isfinite(run["x"])) and np.all(np.isfinite(run["phi"]))):
+            return None
+        K, m, sc = self.K, self.m, self.sc
+        R = (run["x"] - np.roll(S, -1, axis=0)) / sc
+        J = np.zeros((K * m, K * m + 1))
+        for k in range(K):
+            J[k * m:(k + 1) * m, k * m:(k + 1) * m] = run["phi"][k] * sc[None, :] / sc[:, None]
+            j = (k + 1) % K
+            J[k * m:(k + 1) * m, j * m:(j + 1) * m] -= np.eye(m)
+        J[:, -1] = (run["dxdp"] / sc).ravel() * self.width
+        return {"R": R.ravel(), "J": J, "run": run, "field": f, "p": p}
+
+
+def _tangent(J, prev):
+    A = np.vstack([J, prev[None]])
+    rhs = np.zeros(A.shape[0])
+    rhs[-1] = 1.0
+    t = np.linalg.solve(A, rhs)
+    t /= np.linalg.norm(t)
+    return t if t @ prev >= 0 else -t
+
+
+def _correct(prob, u_pred, normal, tol, max_it):
+    u = u_pred.copy()
+    for it in range(1, max_it + 1):
+        ev = prob.evaluate(u)
+        if ev is None:
+            return None, it
+        g = np.concatenate([ev["R"], [normal @ (u - u_pred)]])
+        if np.max(np.abs(ev["R"])) < tol and it > 1 and np.max(np.abs(du)) < 1e3 * tol:
+            return (u, ev), it
+        try:
+            du = np.linalg.solve(np.vstack([ev["J"], normal[None]]), -g)
+        except np.linalg.LinAlgError:
+            return None, it
+        u = u + du
+        if not np.all(np.isfinite(u)):
+            return None, it
+    ev = prob.evaluate(u)
+    if ev is not None and np.max(np.abs(ev["R"])) < tol:
+        return (u, ev), max_it
+    return None, max_it
+
+
+def _point_info(prob, u, ev, tangent):
+    mult = _sorted(np.linalg.eigvals(monodromy(ev["run"]["phi"])))
+    psi = test_functions(mult, tangent[-1])
+    return mult, psi
+
+
+def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=None, linear=None,
+                    path: str = "p", logger: logging.Logger | None = None) -> Branch:
+    """Follow the branch of periodic orbits through ``starts`` at p0 over ``spec['range']``.
+
+    Parameters
+    ----------
+    make : callable
+        ``make(p) -> field`` (:class:`OrbitField` or :class:`FunctionField`).
+    p0 : float
+        Parameter at the start.
+    spec : dict
+        Checked by :func:`check_continuation` (``range``, ``ds``, ...).
+    starts : ndarray (K, m)
+        Segment start states of a converged orbit at p0 (:attr:`PeriodicOrbit.starts`).
+    steps : int
+        Runge-Kutta steps per segment (:attr:`PeriodicOrbit.steps` / K); re-checked against the
+        stiffness at every point and doubled when needed.
+    peak : callable, optional
+        ``peak(field, t, states) -> float``, the amplitude column (default max |x_1|).
+    linear : callable, optional
+        ``linear(p) -> float``, the linearized |rho|max column (default NaN).
+    path : str
+        The parameter's name, written into the tables.
+
+    Returns
+    -------
+    Branch
+    """
+    log = logger or _LOG
+    s = check_continuation(spec, p0, f"continuation over {path}")
+    lo, hi = s["range"]
+    width = hi - lo
+    S0 = np.asarray(starts, dtype=float)
+    K, m = S0.shape
+    f0 = make(p0)
+    run0 = flow(f0, S0, steps, K)
+    sc = _scale(run0["states"])
+    prob = _Problem(make, p0, width, K, int(steps), sc)
+    u = np.concatenate([(S0 / sc).ravel(), [0.0]])
+    ev = prob.evaluate(u)
+    # the start's tangent: dS/dp from the Jacobian, oriented by `direction`
+    J = ev["J"]
+    dS = np.linalg.lstsq(J[:, :-1], -J[:, -1], rcond=None)[0]
+    t = np.concatenate([dS, [1.0]])
+    t = s["direction"] * t / np.linalg.norm(t)
+    ds = float(s["ds"])
+    rows, bifs, stop = [], [], "max_points"
+    mult, psi = _point_info(prob, u, ev, t)
+
+    def record(u, ev, t, mult, its):
+        f, run = ev["field"], ev["run"]
+        states = np.vstack([run["states"][:, :-1].reshape(-1, m), run["x"][-1:]])
+        tt = np.linspace(0.0, f.period, states.shape[0])
+        row = {"path": path, "point": len(rows), "parameter": ev["p"], "mu_max": float(np.abs(mult[0])),
+               "sigma": float(np.log(np.abs(mult[0])) / f.period),
+               "amplitude": float(peak(f, tt, states)) if peak else float(np.max(np.abs(states[:, 0]))),
+               "rho_max_linear": float(linear(ev["p"])) if linear else float("nan"),
+               "stable": bool(np.abs(mult[0]) < 1.0), "residual": float(np.max(np.abs(ev["R"]))),
+               "tangent_p": float(t[-1]), "ds": float(ds), "corrector_iterations": int(its),
+               "steps": int(prob.per * K)}
+        for i, mu in enumerate(mult):
+            row[f"mu_re_{i + 1}"], row[f"mu_im_{i + 1}"] = float(mu.real), float(mu.imag)
+        rows.append(row)
+
+    record(u, ev, t, mult, 0)
+    while len(rows) < int(s["max_points"]):
+        u_pred = u + ds * t
+        got, its = _correct(prob, u_pred, t, s["corrector_tol"], int(s["max_corrector"]))
+        if got is None:
+            ds *= 0.5
+            if ds < s["ds_min"]:
+                stop = f"step below ds_min = {s['ds_min']:g} at parameter {prob.p_of(u):.8g}"
+                break
+            continue
+        un, evn = got
+        pn = evn["p"]
+        if not lo <= pn <= hi:
+            stop = "left the range"
+            break
+        tn = _tangent(evn["J"], t)
+        multn, psin = _point_info(prob, un, evn, tn)
+        for kind in BIFURCATION_TYPES:
+            if np.sign(psi[kind]) != np.sign(psin[kind]) and psi[kind] != 0.0:
+                b = _locate(prob, kind, u, un, psi[kind], psin[kind], t, s, log)
+                if b is not None:
+                    b["path"] = path
+                    bifs.append(b)
+        u, ev, t, mult, psi = un, evn, tn, multn, psin
+        record(u, ev, t, mult, its)
+        if its <= 3:
+            ds = min(ds * 1.3, s["ds_max"])
+        # keep the step count inside the stability region as the parameter moves
+        need = _stable_steps(ev["field"], prob.state(u), 1, K)
+        if need > prob.per:
+            prob.per = need
+    points = pd.DataFrame(rows)
+    cols = ["path", "type", "parameter", "bracket", "iterations", "mu_re", "mu_im", "mu_abs", "mu_max", "test_value",
+            "note"]
+    table = pd.DataFrame(bifs, columns=cols) if bifs else pd.DataFrame({c: pd.Series(dtype=object if c in (
+        "path", "type", "note") else float) for c in cols})
+    log.info("continuation over %s: %d points, %d bifurcations, stop: %s", path, len(rows), len(bifs), stop)
+    return Branch(points=points, bifurcations=table, stop=stop)
+
+
+def _locate(prob, kind, ua, ub, fa, fb, t, s, log):
+    """Illinois iteration on the chord ua -> ub for the zero of one test function."""
+    d = ub - ua
+    normal = d / np.linalg.norm(d)
+    lo, hi, flo, fhi = 0.0, 1.0, fa, fb
+    pa, pb = prob.p_of(ua), prob.p_of(ub)
+    best, side, it = None, 0, 0
+    for it in range(1, 61):
+        th = (lo * fhi - hi * flo) / (fhi - flo)
+        got, _ = _correct(prob, ua + th * d, normal, s["corrector_tol"], int(s["max_corrector"]))
+        if got is None:
+            th = 0.5 * (lo + hi)
+            got, _ = _correct(prob, ua + th * d, normal, s["corrector_tol"], int(s["max_corrector"]))
+            if got is None:
+                log.warning("%s between %.8g and %.8g: the corrector failed; not located", kind, pa, pb)
+                return None
+        u, ev = got
+        tt = _tangent(ev["J"], t)
+        mult, psi = _point_info(prob, u, ev, tt)
+        f = psi[kind]
+        best = (u, ev, mult, f)
+        if np.sign(f) == np.sign(flo):
+            lo, flo = th, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi, fhi = th, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+        plo, phi_ = prob.p_of(ua + lo * d), prob.p_of(ua + hi * d)
+        if abs(phi_ - plo) < s["locate_tol"] or f == 0.0:
+            break
+    u, ev, mult, f = best
+    p = ev["p"]
+    bracket = abs(prob.p_of(ua + hi * d) - prob.p_of(ua + lo * d))
+    if kind == "fold":
+        crit = mult[np.argmin(np.abs(mult - 1.0))]
+        note = "the branch turns back"
+    elif kind == "period_doubling":
+        crit = mult[np.argmin(np.abs(mult + 1.0))]
+        note = "a 2T orbit branches off (not followed)"
+    else:
+        i, j = np.triu_indices(mult.size, 1)
+        k = int(np.argmin(np.abs(mult[i] * mult[j] - 1.0)))
+        crit = mult[i[k]] if mult[i[k]].imag >= 0 else mult[j[k]]
+        if abs(crit.imag) < 1e-6 * max(1.0, abs(crit)):
+            log.info("neutral saddle (real pair with product 1) at %.8g: not a bifurcation", p)
+            return None
+        note = f"torus: rotation number {np.angle(crit) / (2 * np.pi):.6f}"
+    log.info("%s at parameter %.9g (bracket %.1e, %d iterations): critical multiplier %.6f%+.6fj", kind, p, bracket,
+             it, crit.real, crit.imag)
+    return {"type": kind, "parameter": float(p), "bracket": float(bracket), "iterations": int(it),
+            "mu_re": float(crit.real), "mu_im": float(crit.imag), "mu_abs": float(abs(crit)),
+            "mu_max": float(np.max(np.abs(mult))), "test_value": float(f), "note": note}
+
+
+def arm_continuation(arm, omega: float, gains: dict, path: str, spec: dict, *, orbit: dict | None = None,
+                     source: str = "continuation", logger: logging.Logger | None = None) -> Branch:
+    """Continue the orbit of an arm's closed loop from (omega, gains) in one parameter.
+
+    Parameters
+    ----------
+    arm : ArmModel
+    omega : float
+        rad/s: the start (with ``path = "omega_over_pi"``: the start value Omega/pi is omega/pi).
+    gains : dict
+        One gain set.
+    path : str
+        See :func:`parameter_family`.
+    spec : dict
+        See :func:`check_continuation`.
+    orbit : dict, optional
+        Settings of :func:`flexstudy.response.orbits.periodic_orbit` for the start.
+    source : str
+        The key path of the continuation, for messages.
+
+    Returns
+    -------
+    Branch
+
+    Raises
+    ------
+    ConfigError
+        On a bad path or settings (before any integration), or if the start orbit does not converge.
+    """
+    make, p0, linear = parameter_family(arm, omega, gains, path, source)
+    check_continuation(spec, p0, source)
+    f0 = make(p0)
+    o = periodic_orbit(arm, f0.omega, f0.gains, field=f0, **{**{k: v for k, v in (orbit or {}).items()
+                                                                 if k in ORBIT_DEFAULTS}}, logger=logger)
+    if not o.converged:
+        raise ConfigError(f"{source}: the start orbit at {path} = {p0:.6g} did not converge: {o.reason}")
+    K = o.starts.shape[0]
+    return continue_orbits(make, p0, spec, o.starts, o.steps // K,
+                           peak=lambda f, t, x: _arm_peak(f)(t, x), linear=linear, path=path, logger=logger)
