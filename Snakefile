@@ -33,6 +33,7 @@ include: "workflow/rules/maps.smk"
 include: "workflow/rules/verification.smk"
 include: "workflow/rules/fidelity.smk"
 include: "workflow/rules/design.smk"
+include: "workflow/rules/orbits.smk"
 # the sweep rules are made per configured sweep: read only when the configuration has sweeps
 if SWEEPS:
 
@@ -47,6 +48,7 @@ rule all:
     input:
         all_targets(),
         design_targets(),
+        orbit_targets(),
         rules.summary.output if STUDIES else [],
         sweep_targets(),
 

@@ -37,6 +37,13 @@ studies:
         drag: {relative: 0.5}             # alpha +-50 %
     # smallest |rho|max reachable within the gain box the Taguchi design explores, per case
     fastest_decay: {candidates: 64, starts: 3, maxiter: 60, xtol: 1.0e-2}
+    # The closed loop's own periodic orbit of every case (docs/orbits.md; `orbits: {enabled: false}` skips it):
+    # results/single_link/orbits/<case>.parquet, results/tables/orbits.*.  Continuations of the orbit in
+    # Omega with their folds, period doublings and Neimark-Sacker points: the low-damping gains of the
+    # parametric-resonance island of the stability map, and the designed 10pi gains.
+    continuations:
+      island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0]}
+      designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0]}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -94,6 +101,9 @@ studies:
     # start points: the designed and the paper's gains only (no Sobol candidates: a T-R monodromy at
     # the stiff corners of the box costs ~10x one near the designs)
     fastest_decay: {candidates: 0, starts: 2, maxiter: 30, xtol: 2.0e-2}
+    # the orbit of every case, and its continuation in Omega from the designed 1pi gains (docs/orbits.md)
+    continuations:
+      designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0]}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6

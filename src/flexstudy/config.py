@@ -178,6 +178,26 @@ def _check_uncertainty(arm, spec: dict, source: str, key: str) -> None:
                               f"{'>' if strict else '>='} {lo_b:g} ({name}); got {sweep['range']}")
 
 
+def _check_continuations(arm, study: dict, source: str, where: str) -> None:
+    """The library's checks of a study's ``continuations`` (start, parameter path, range, steps)."""
+    from .response.continuation import check_continuation, check_path, start_value
+
+    for name, spec in (study.get("continuations") or {}).items():
+        key = f"{source}: {where}.continuations.{name}"
+        check_path(arm, spec["parameter"], key)
+        case = spec.get("case")
+        if case is not None and case not in study["cases"]:
+            raise ConfigError(f"{key}.case: expected a case of the study {sorted(study['cases'])}; got {case!r}")
+        gains = spec.get("gains")
+        if case is None and (gains is None or "omega_over_pi" not in spec):
+            raise ConfigError(f"{key}: expected `case`, or both `omega_over_pi` and `gains`; got keys {sorted(spec)}")
+        if gains is not None and sorted(gains) != sorted(arm.gain_names):
+            raise ConfigError(f"{key}.gains: expected one value per gain of arm '{arm.name}' {arm.gain_names}; "
+                              f"got {sorted(gains)}")
+        om = spec.get("omega_over_pi", case_omega(study["cases"][case]) / math.pi if case is not None else None)
+        check_continuation(spec, start_value(arm, spec, om, gains), key)
+
+
 def _schema_path(root) -> Path:
     return Path(root) / "workflow" / "schemas" / "config.schema.json"
 
@@ -246,6 +266,7 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
                     f"{source}: {key}.transient.x0: expected {2 * arm.n} entries [y; dy] for arm '{arm.name}'; "
                     f"got {len(tr['x0'])}"
                 )
+        _check_continuations(arm, study, source, where)
         if "schedule" in study:
             lo, hi = study["schedule"]["omega_over_pi"]
             if not lo < hi:

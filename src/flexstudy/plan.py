@@ -60,6 +60,9 @@ class Plan:
                                  if arms[sid].kind == "single_link" and (s.get("fidelity") or {}).get("enabled", True)]
         self.fidelity_cases = self.cases_of(self.fidelity_studies)
         self.hifi_files = self.case_files("hifi", self.fidelity_cases)
+        # the closed loop's own periodic orbit: every case of a study unless `orbits: {enabled: false}`
+        self.orbit_studies = [sid for sid, s in st.items() if (s.get("orbits") or {}).get("enabled", True)]
+        self.orbit_cases = self.cases_of(self.orbit_studies)
         self.table_studies = [sid for sid, s in st.items() if s.get("tables")]
         self.figure_studies = [sid for sid, s in st.items() if s.get("figures")]
         self.schedule_studies = [sid for sid in st if "schedule" in st[sid]]
@@ -151,6 +154,35 @@ class Plan:
         if not self.fidelity_cases:
             return []
         return self.hifi_files + ["results/tables/fidelity_hifi.parquet", "results/tables/fidelity_hifi.md"]
+
+    def continuations(self) -> list:
+        """``(study, name, spec)`` of every configured continuation, in configuration order."""
+        return [(sid, name, spec) for sid, s in self.studies.items()
+                for name, spec in (s.get("continuations") or {}).items()]
+
+    def continuation_start(self, study: str, spec: dict) -> float:
+        """Omega/pi at the start of a continuation: its own ``omega_over_pi``, else its case's."""
+        if "omega_over_pi" in spec:
+            return float(spec["omega_over_pi"])
+        return self.case_settings(study, spec["case"])["omega"] / 3.141592653589793
+
+    @staticmethod
+    def continuation_files(study: str, name: str) -> dict:
+        base = f"results/{study}/continuation/{name}"
+        return {"branch": f"{base}.parquet", "bifurcations": f"{base}_bifurcations.parquet",
+                "figure": f"results/figures/{study}_continuation_{name}.png"}
+
+    def orbit_targets(self) -> list:
+        """Orbits per case, the table "linearized vs orbit", one deflection figure per study, and the
+        continuations with their bifurcation tables and figures."""
+        out = []
+        if self.orbit_cases:
+            out += self.case_files("orbits", self.orbit_cases) + self.case_files("orbit_paths", self.orbit_cases)
+            out += ["results/tables/orbits.parquet", "results/tables/orbits.md"]
+            out += [f"results/figures/{sid}_orbit_deflection.png" for sid in self.orbit_studies]
+        for sid, name, _ in self.continuations():
+            out += list(self.continuation_files(sid, name).values())
+        return out
 
     def all_targets(self) -> list:
         return self.study_targets() + self.maps_targets() + self.verification_targets() + self.fidelity_targets()

@@ -63,10 +63,14 @@ __all__ = [
     "FunctionField",
     "Branch",
     "parameter_family",
+    "parameter_paths",
+    "check_path",
+    "start_value",
     "check_continuation",
     "continue_orbits",
     "test_functions",
     "arm_continuation",
+    "merge_branches",
 ]
 
 _LOG = logging.getLogger("flexstudy.response.continuation")
@@ -149,6 +153,7 @@ def parameter_family(arm, omega: float, gains: dict, path: str, source: str = "c
     ConfigError
         Naming ``source`` and the path, on an unknown path.
     """
+    check_path(arm, path, source)
     g = {k: float(np.atleast_1d(v)[0]) for k, v in gains.items()}
     kind, _, name = str(path).partition(".")
 
@@ -157,29 +162,53 @@ def parameter_family(arm, omega: float, gains: dict, path: str, source: str = "c
 
     if path == "omega_over_pi":
         return (lambda p: orbit_problem(arm, p * np.pi, g)), omega / np.pi, (lambda p: lin(arm, p * np.pi, g))
-    if kind == "gains" and name in arm.gain_names:
+    if kind == "gains":
         return ((lambda p: orbit_problem(arm, omega, {**g, name: p})), g[name],
                 (lambda p: lin(arm, omega, {**g, name: p})))
-    params = getattr(arm, "params", {}) or {}
-    if kind == "parameters" and name in params and name != "length" and isinstance(params[name], (int, float)):
-        def with_p(p):
-            return dataclasses.replace(arm, params={**params, name: float(p)})
-        return ((lambda p: orbit_problem(with_p(p), omega, g)), float(params[name]),
-                (lambda p: lin(with_p(p), omega, g)))
-    allowed = ["omega_over_pi"] + [f"gains.{k}" for k in arm.gain_names] + \
-        [f"parameters.{k}" for k, v in params.items() if k != "length" and isinstance(v, (int, float))]
-    raise ConfigError(f"{source}: `parameter`: expected one of {allowed}; got {path!r}")
+    params = arm.params
+
+    def with_p(p):
+        return dataclasses.replace(arm, params={**params, name: float(p)})
+    return ((lambda p: orbit_problem(with_p(p), omega, g)), float(params[name]),
+            (lambda p: lin(with_p(p), omega, g)))
 
 
-def check_continuation(spec: dict, p0: float, source: str = "continuation") -> dict:
+def parameter_paths(arm) -> list:
+    """The parameter paths a continuation of ``arm`` accepts (:func:`parameter_family`)."""
+    params = getattr(arm, "params", None) or {}
+    return ["omega_over_pi"] + [f"gains.{k}" for k in arm.gain_names] + \
+        [f"parameters.{k}" for k, v in params.items()
+         if k != "length" and isinstance(v, (int, float)) and not isinstance(v, bool)]
+
+
+def check_path(arm, path: str, source: str = "continuation") -> None:
+    """Raise :class:`ConfigError` naming ``source`` unless ``path`` is one of :func:`parameter_paths`."""
+    allowed = parameter_paths(arm)
+    if path not in allowed:
+        raise ConfigError(f"{source}.parameter: expected one of {allowed}; got {path!r}")
+
+
+def start_value(arm, spec: dict, omega_over_pi: float | None, gains: dict | None):
+    """The parameter's value at the start of a continuation, or None when only the design knows it
+    (a gain path starting from a case's designed gains)."""
+    path = spec["parameter"]
+    kind, _, name = path.partition(".")
+    if path == "omega_over_pi":
+        return omega_over_pi
+    if kind == "gains":
+        return None if gains is None else float(gains[name])
+    return float(arm.params[name])
+
+
+def check_continuation(spec: dict, p0: float | None, source: str = "continuation") -> dict:
     """Library check of a continuation's settings (the workflow's schema checks the same).
 
     Parameters
     ----------
     spec : dict
         ``range`` [p_min, p_max] and the optional keys of :data:`CONTINUATION_DEFAULTS`.
-    p0 : float
-        The start's parameter value, which the range must contain.
+    p0 : float or None
+        The start's parameter value, which the range must contain (None: not known yet, not checked).
     source : str
         The key path, for messages.
 
@@ -198,7 +227,7 @@ def check_continuation(spec: dict, p0: float, source: str = "continuation") -> d
             and float(rng[0]) < float(rng[1])):
         raise ConfigError(f"{source}.range: expected [min, max] with min < max; got {rng!r}")
     lo, hi = float(rng[0]), float(rng[1])
-    if not lo <= p0 <= hi:
+    if p0 is not None and not lo <= p0 <= hi:
         raise ConfigError(f"{source}.range: must contain the start value {p0:.6g} of the parameter; got [{lo}, {hi}]")
     for key in ("ds", "ds_min", "ds_max", "locate_tol", "corrector_tol"):
         v = out[key]
@@ -501,5 +530,22 @@ def arm_continuation(arm, omega: float, gains: dict, path: str, spec: dict, *, o
     if not o.converged:
         raise ConfigError(f"{source}: the start orbit at {path} = {p0:.6g} did not converge: {o.reason}")
     K = o.starts.shape[0]
-    return continue_orbits(make, p0, spec, o.starts, o.steps // K,
-                           peak=lambda f, t, x: _arm_peak(f)(t, x), linear=linear, path=path, logger=logger)
+    lo, hi = float(spec["range"][0]), float(spec["range"][1])
+    first = int(spec.get("direction", 1))
+    kw = dict(peak=lambda f, t, x: _arm_peak(f)(t, x), linear=linear, path=path, logger=logger)
+    a = continue_orbits(make, p0, {**spec, "direction": first}, o.starts, o.steps // K, **kw)
+    if not lo < p0 < hi:  # the start at an end of the range: one direction only
+        return a
+    b = continue_orbits(make, p0, {**spec, "direction": -first}, o.starts, o.steps // K, **kw)
+    return merge_branches(a, b)
+
+
+def merge_branches(a: Branch, b: Branch) -> Branch:
+    """One branch from two halves continued from the same start in opposite directions: b reversed, then a
+    (the start once); ``point`` renumbered along the branch."""
+    pb = b.points.iloc[:0:-1] if len(b.points) > 1 else b.points.iloc[:0]
+    pts = pd.concat([pb, a.points], ignore_index=True)
+    pts["point"] = np.arange(len(pts))
+    bifs = pd.concat([d for d in (b.bifurcations, a.bifurcations) if len(d)], ignore_index=True) \
+        if len(a.bifurcations) or len(b.bifurcations) else a.bifurcations
+    return Branch(points=pts, bifurcations=bifs, stop=f"{b.stop} | {a.stop}")

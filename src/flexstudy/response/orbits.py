@@ -107,6 +107,8 @@ __all__ = [
     "orbit_peaks",
     "orbit_table",
     "orbit_summary",
+    "orbit_settings",
+    "orbit_case",
     "match_multipliers",
 ]
 
@@ -709,8 +711,10 @@ def orbit_table(arm, omega: float, gains: dict | None, study: str = "", case: st
              "mu_max": orbit.mu_max, "sigma": orbit.sigma, "rho_max_linear": orbit.rho_max_linear,
              "rho_diff": orbit.mu_max - orbit.rho_max_linear, "residual": orbit.residual,
              "converged": orbit.converged, "reason": orbit.reason, "method": orbit.method,
-             "iterations": orbit.iterations, "steps": orbit.steps, "multiplier_error": orbit.multiplier_error,
-             "x0_error": orbit.x0_error, "liouville_residual": orbit.liouville_residual, **peaks}
+             "iterations": orbit.iterations, "steps": orbit.steps,
+             # null (not inf) where no estimate exists: the orbit did not converge (`reason` says why)
+             "multiplier_error": orbit.multiplier_error if np.isfinite(orbit.multiplier_error) else np.nan,
+             "x0_error": orbit.x0_error if np.isfinite(orbit.x0_error) else np.nan, "liouville_residual": orbit.liouville_residual, **peaks}
     for i in range(m):
         const[f"x0_{i + 1}"] = float(orbit.x0[i])
     for k, v in const.items():
@@ -748,3 +752,55 @@ def orbit_summary(tables) -> pd.DataFrame:
                      "liouville_residual": float(r["liouville_residual"]), "converged": bool(r["converged"]),
                      "method": str(r["method"])})
     return pd.DataFrame(rows)
+
+
+def orbit_settings(study: dict) -> dict:
+    """The ``orbits`` settings of a study with :data:`ORBIT_DEFAULTS` filled in (``enabled`` default True)."""
+    given = dict(study.get("orbits") or {})
+    out = {"enabled": bool(given.pop("enabled", True))}
+    for key in ("x0_tol", "multiplier_tol", "segments"):
+        out[key] = given.get(key, ORBIT_DEFAULTS[key])
+    return out
+
+
+def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: str, case: str,
+               settings: dict | None = None, logger: logging.Logger | None = None):
+    """The orbit of one design case, with its deflection beside the linear periodic response's.
+
+    Parameters
+    ----------
+    arm : ArmModel
+    omega : float
+        rad/s.
+    gains : dict
+        The case's designed gains.
+    periodic : DataFrame
+        The linear periodic table (``t``, ``y1..yn``, ``rho_max``) of the case.
+    study, case : str
+    settings : dict, optional
+        :func:`orbit_settings` of the study.
+
+    Returns
+    -------
+    summary : DataFrame
+        :func:`orbit_table`'s multiplier rows.
+    paths : DataFrame
+        Tidy: ``response`` ("orbit" or "linear"), ``t`` (s), ``w_E`` (tip deflection, m), ``y1..yn``,
+        with the case columns ``study``, ``case``, ``omega_over_pi``.
+    """
+    s = {k: v for k, v in (settings or orbit_settings({})).items() if k != "enabled"}
+    rho = float(periodic["rho_max"].iloc[0]) if "rho_max" in periodic else None
+    summary, traj, _ = orbit_table(arm, omega, gains, study=study, case=case, rho_linear=rho, logger=logger, **s)
+    n = arm.n
+    ycols = [f"y{i + 1}" for i in range(n)]
+    missing = [c for c in ["t"] + ycols if c not in periodic.columns]
+    if missing:
+        raise ConfigError(f"{study}/{case}: periodic table: missing columns {missing}")
+    lin = periodic[["t"] + ycols].copy()
+    lin["w_E"] = arm.mode_tip_deflection(lin[ycols].to_numpy(float))
+    lin.insert(0, "response", "linear")
+    orb = traj[["t"] + ycols + ["w_E"]].copy()
+    orb.insert(0, "response", "orbit")
+    paths = pd.concat([orb, lin[orb.columns]], ignore_index=True)
+    paths["study"], paths["case"], paths["omega_over_pi"] = study, case, omega / np.pi
+    return summary, paths

@@ -1,0 +1,114 @@
+"""Figures of the closed loop's own periodic orbit: its deflection beside the linear periodic response,
+and the stability along a continued branch beside the linearization's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from . import layout as L
+from .style import new_figure, style_context
+
+__all__ = ["fig_orbit_deflection", "fig_continuation"]
+
+#: the nonlinear orbit solid, the linear periodic response dashed
+ORBIT = {"color": "C0", "linestyle": "-", "label": "nonlinear orbit"}
+LINEAR = {"color": "C3", "linestyle": "--", "label": "linear periodic response"}
+
+
+def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = None, title: str | None = None) -> Figure:
+    """Tip deflection over one period, orbit and linear response, one panel per case.
+
+    Parameters
+    ----------
+    paths : DataFrame
+        :func:`flexstudy.response.orbits.orbit_case` paths of one or more cases (``case``,
+        ``response``, ``t``, ``w_E``, ``omega_over_pi``).
+    summary : DataFrame, optional
+        The table "linearized vs orbit" (``case``, ``rho_max_linear``, ``mu_max``) for the panel titles.
+    title : str, optional
+
+    Returns
+    -------
+    Figure
+    """
+    L.require(paths, ["case", "response", "t", "w_E", "omega_over_pi"], "orbit paths")
+    cases = list(dict.fromkeys(paths["case"]))
+    rho = {} if summary is None else {r["case"]: (r["rho_max_linear"], r["mu_max"]) for _, r in summary.iterrows()}
+    ncol = 2 if len(cases) > 1 else 1
+    nrow = int(np.ceil(len(cases) / ncol))
+    with style_context():
+        fig = new_figure(nrow)
+        axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
+        for ax, cid in zip(axes, cases):
+            d = paths[paths["case"] == cid]
+            for resp, sty in (("linear", LINEAR), ("orbit", ORBIT)):
+                r = d[d["response"] == resp]
+                t = r["t"].to_numpy(float)
+                ax.plot(t / t[-1], 1e3 * r["w_E"].to_numpy(float), color=sty["color"], linestyle=sty["linestyle"],
+                        label=sty["label"])
+            head = f"Ω = {float(d['omega_over_pi'].iloc[0]):g}π rad/s"
+            if cid in rho:
+                head += f": |ρ|max {rho[cid][0]:.4f} linear, {rho[cid][1]:.4f} orbit"
+            ax.set_title(head, fontsize="small")
+            ax.set_xlabel("t / T")
+            ax.set_ylabel("w_E (mm)")
+        for ax in axes[len(cases):]:
+            ax.set_visible(False)
+        L.legend(fig, [L.proxy(ORBIT), L.proxy(LINEAR)])
+        L.suptitle(fig, title, "Tip deflection: nonlinear orbit vs linear periodic response")
+        fig.tight_layout(rect=(0, 0, 1, 0.9))
+    return fig
+
+
+def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: str | None = None,
+                     parameter_label: str = "Ω/π") -> Figure:
+    """|μ|max along a continued branch with the linearized |ρ|max beside it, and the orbit's amplitude.
+
+    Parameters
+    ----------
+    points : DataFrame
+        :class:`flexstudy.response.continuation.Branch` points (``parameter``, ``mu_max``,
+        ``rho_max_linear``, ``amplitude``, ``stable``).
+    bifurcations : DataFrame
+        Its bifurcation table (``type``, ``parameter``).
+    title : str, optional
+    parameter_label : str
+        Axis label of the parameter.
+
+    Returns
+    -------
+    Figure
+    """
+    L.require(points, ["parameter", "mu_max", "rho_max_linear", "amplitude", "stable"], "continuation branch")
+    p = points["parameter"].to_numpy(float)
+    mu = points["mu_max"].to_numpy(float)
+    marks = {"fold": ("o", "C2"), "period_doubling": ("s", "C1"), "neimark_sacker": ("D", "C4")}
+    with style_context():
+        fig = new_figure(2)
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        ax1.plot(p, mu, color=ORBIT["color"], label="orbit |μ|max")
+        lin = points["rho_max_linear"].to_numpy(float)
+        order = np.argsort(p, kind="stable")
+        ax1.plot(p[order], lin[order], color=LINEAR["color"], linestyle="--", label="linearized |ρ|max")
+        ax1.axhline(1.0, color="k", linewidth=0.8)
+        for kind, (mk, col) in marks.items():
+            b = bifurcations[bifurcations["type"] == kind] if len(bifurcations) else bifurcations
+            if len(b):
+                ax1.plot(b["parameter"], np.interp(b["parameter"], p[order], mu[order]), mk, color=col,
+                         linestyle="none", label=kind.replace("_", " "))
+        ax1.set_ylabel("|μ|max")
+        ax1.legend(fontsize="small")
+        unstable = ~points["stable"].to_numpy(bool)
+        amp = 1e3 * points["amplitude"].to_numpy(float)
+        ax2.plot(p, amp, color=ORBIT["color"], label="stable")
+        if unstable.any():
+            ax2.plot(np.where(unstable, p, np.nan), np.where(unstable, amp, np.nan), color="C3", linewidth=2.5,
+                     label="unstable")
+        ax2.set_ylabel("peak w_E (mm)")
+        ax2.set_xlabel(parameter_label)
+        ax2.legend(fontsize="small")
+        L.suptitle(fig, title, "Continuation of the periodic orbit")
+        fig.tight_layout(rect=(0, 0, 1, 0.93))
+    return fig

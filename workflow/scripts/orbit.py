@@ -1,0 +1,18 @@
+"""The closed loop's own periodic orbit of one design case and its multipliers (rule orbit)."""
+
+from flexstudy import load_arm
+from flexstudy.design.study import gains_from_table
+from flexstudy.io import read_parquet, setup_logging, write_parquet
+from flexstudy.response.orbits import orbit_case
+
+sm = snakemake  # noqa: F821  (injected by Snakemake)
+log = setup_logging(sm.log[0])
+arm = load_arm(sm.input.arm)
+c = sm.params.case
+gains = gains_from_table(read_parquet(sm.input.gains), arm.gain_names)
+summary, paths = orbit_case(arm, c["omega"], gains, read_parquet(sm.input.periodic), sm.wildcards.study, c["case"],
+                            dict(sm.params.orbits), logger=log)
+meta = {"arm": arm.name, "case": c["case"], "units": {"omega": "rad/s", "sigma": "1/s", "peak_deflection_m": "m",
+                                                       **{f"peak_tau{j + 1}": u for j, u in enumerate(arm.force_units)}}}
+write_parquet(summary, sm.output.orbit, metadata=meta)
+write_parquet(paths, sm.output.paths, metadata={"arm": arm.name, "case": c["case"], "units": {"t": "s", "w_E": "m"}})
