@@ -59,9 +59,9 @@ The period is cut into K segments (``segments``, default 16) integrated side by
 side as one batch, so one period costs N/K sequential steps instead of N (the
 vector field's cost is dominated by the per-call overhead, not the batch size).
 The unknowns are the segment starts :math:`S_k`, the equations the joins
-:math:`R_k = x_k(\text{end}) - S_{k+1} = 0` (k mod K), and the Newton step is
+:math:`R_k = x_k(\\text{end}) - S_{k+1} = 0` (k mod K), and the Newton step is
 condensed onto the start state (:func:`newton_step`): with
-:math:`\Phi = \Phi_{K-1}\cdots\Phi_0`, :math:`(I - \Phi)\Delta_0 = r`; K = 1 is single
+:math:`\\Phi = \\Phi_{K-1}\\cdots\\Phi_0`, :math:`(I - \\Phi)\\Delta_0 = r`; K = 1 is single
 shooting on :math:`G(x_0) = x(T; x_0) - x_0`.  At convergence the segments join
 into one orbit, and its monodromy is the product of the segment matrices.
 
@@ -247,7 +247,7 @@ def orbit_problem(arm, omega: float, gains: dict | None, amplitude: float = 1.0)
 def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=None):
     """Integrate the orbit with its variational equations over the K segments of one period, as one batch.
 
-    Segment k covers :math:`\tau \in [k/K, (k+1)/K]` with ``steps`` fixed steps of the
+    Segment k covers :math:`\\tau \\in [k/K, (k+1)/K]` with ``steps`` fixed steps of the
     order-8 Runge-Kutta method and starts from ``x0[k]``; all segments advance
     together, so every stage is one vectorized call of the vector field on
     K (1 + 2m) states.  K = 1 is single shooting.
@@ -261,15 +261,15 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     segments : int
         K.
     sensitivity : tuple (OrbitField, OrbitField, float), optional
-        The fields at parameter :math:`p \pm \delta` and :math:`\delta`: also integrate
-        :math:`\dot z = J z + \partial f/\partial p` (central difference in p), z = 0 at each segment start.
+        The fields at parameter :math:`p \\pm \\delta` and :math:`\\delta`: also integrate
+        :math:`\\dot z = J z + \\partial f/\\partial p` (central difference in p), z = 0 at each segment start.
 
     Returns
     -------
     dict
         ``x`` (K, m) segment ends, ``phi`` (K, m, m) segment variational matrices,
-        ``logdet`` (K,) :math:`\sum \ln|\det|` of the step matrices, ``trace`` (K,)
-        :math:`\int \operatorname{tr}J\,d\tau`, ``dxdp`` (K, m) or None, ``states``
+        ``logdet`` (K,) :math:`\\sum \\ln|\\det|` of the step matrices, ``trace`` (K,)
+        :math:`\\int \\operatorname{tr}J\\,d\\tau`, ``dxdp`` (K, m) or None, ``states``
         (K, steps + 1, m) the states at the step ends.
     """
     m, K = field.m, int(segments)
@@ -333,7 +333,7 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
 
 
 def monodromy(phi):
-    """:math:`\Phi = \Phi_{K-1}\cdots\Phi_0` of the segment matrices (K, m, m)."""
+    """:math:`\\Phi = \\Phi_{K-1}\\cdots\\Phi_0` of the segment matrices (K, m, m)."""
     out = phi[0]
     for k in range(1, phi.shape[0]):
         out = phi[k] @ out
@@ -437,10 +437,10 @@ def _evaluate(field, S, steps, sensitivity=None):
 def newton_step(phi, R):
     """Newton step of the K-segment shooting system, condensed onto the start state.
 
-    The linearized joins :math:`\Delta_{k+1} = \Phi_k\Delta_k + R_k` (k mod K) give
-    :math:`(I - \Phi)\Delta_0 = r` with :math:`\Phi = \Phi_{K-1}\cdots\Phi_0` and r the
-    defects carried to the end; then the other :math:`\Delta_k` follow.  K = 1 is the
-    single-shooting step :math:`(I - \Phi)\Delta_0 = x(T) - x_0`.
+    The linearized joins :math:`\\Delta_{k+1} = \\Phi_k\\Delta_k + R_k` (k mod K) give
+    :math:`(I - \\Phi)\\Delta_0 = r` with :math:`\\Phi = \\Phi_{K-1}\\cdots\\Phi_0` and r the
+    defects carried to the end; then the other :math:`\\Delta_k` follow.  K = 1 is the
+    single-shooting step :math:`(I - \\Phi)\\Delta_0 = x(T) - x_0`.
 
     Returns
     -------
@@ -449,7 +449,7 @@ def newton_step(phi, R):
     Raises
     ------
     numpy.linalg.LinAlgError
-        If :math:`I - \Phi` is singular.
+        If :math:`I - \\Phi` is singular.
     """
     K, m = R.shape
     r = np.zeros(m)
@@ -533,7 +533,7 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
     ----------
     arm : ArmModel
     omega : float
-        :math:`\Omega`, rad/s (T = 2 pi / Omega).
+        :math:`\\Omega`, rad/s (T = 2 pi / Omega).
     gains : dict or None
         One gain set.
     x0 : array_like (m,), optional
