@@ -310,7 +310,9 @@ def _correct(prob, u_pred, normal, tol, max_it):
         if ev is None:
             return None, it
         g = np.concatenate([ev["R"], [normal @ (u - u_pred)]])
-        if np.max(np.abs(ev["R"])) < tol and it > 1 and np.max(np.abs(du)) < 1e3 * tol:
+        # converged: the joins hold to tol (scaled) after at least one Newton step; the next step
+        # would be of the order of this residual
+        if it > 1 and np.max(np.abs(ev["R"])) < tol:
             return (u, ev), it
         try:
             du = np.linalg.solve(np.vstack([ev["J"], normal[None]]), -g)
@@ -367,7 +369,9 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
     K, m = S0.shape
     f0 = make(p0)
     run0 = flow(f0, S0, steps, K)
-    sc = _scale(run0["states"])
+    # states scaled by their amplitude times sqrt(K m): a change of the whole orbit by a fraction r
+    # counts as r in the arclength, as a change of the parameter by r times the range width does
+    sc = _scale(run0["states"]) * np.sqrt(K * m)
     prob = _Problem(make, p0, width, K, int(steps), sc)
     u = np.concatenate([(S0 / sc).ravel(), [0.0]])
     ev = prob.evaluate(u)
@@ -420,8 +424,10 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
                     bifs.append(b)
         u, ev, t, mult, psi = un, evn, tn, multn, psin
         record(u, ev, t, mult, its)
+        log.info("point %d: %s = %.8g, |mu|max %.6f, %d corrector iterations, ds %.3g, %d steps", len(rows) - 1,
+                 path, ev["p"], float(np.abs(mult[0])), its, ds, prob.per * K)
         if its <= 3:
-            ds = min(ds * 1.3, s["ds_max"])
+            ds = min(ds * (1.6 if its <= 2 else 1.3), s["ds_max"])
         # keep the step count inside the stability region as the parameter moves
         need = _stable_steps(ev["field"], prob.state(u), 1, K)
         if need > prob.per:

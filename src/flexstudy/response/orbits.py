@@ -521,6 +521,34 @@ def _stable_steps(field, S, min_steps, K):
     return int(2 ** np.ceil(np.log2(need)))
 
 
+#: steps per segment aimed at, and the most segments: a stage is one call of the vector field on
+#: K (1 + 4m) states, whose cost is mostly overhead, so more segments make a period cheaper
+_PER_SEGMENT = 8
+_MAX_SEGMENTS = 256
+
+
+def _split(total: int, least: int):
+    """(K, steps per segment) for ``total`` steps per period: K = total / 8 within [least, 256]."""
+    K = int(np.clip(total // _PER_SEGMENT, least, _MAX_SEGMENTS))
+    K = max(K, 1)
+    while total % K:
+        K -= 1
+    return K, total // K
+
+
+def _refine(field, S, K, per, run):
+    """Twice the steps per period: twice the segments (starts from the current orbit's states at
+    the new boundaries) while K < 256, else twice the steps per segment."""
+    if K * 2 > _MAX_SEGMENTS or run is None or not np.all(np.isfinite(run["states"])):
+        return S, K, per * 2
+    traj = np.vstack([run["states"][:, :-1].reshape(-1, S.shape[1])])  # (K per, m), t = j T / (K per)
+    K2 = 2 * K
+    step = (K * per) // K2
+    if step < 1 or (K * per) % K2:
+        return S, K, per * 2
+    return traj[::step][:K2].copy(), K2, per
+
+
 def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude: float = 1.0,
                    x0_tol: float = ORBIT_DEFAULTS["x0_tol"], multiplier_tol: float = ORBIT_DEFAULTS["multiplier_tol"],
                    max_newton: int = ORBIT_DEFAULTS["max_newton"], min_steps: int = ORBIT_DEFAULTS["min_steps"],
@@ -589,6 +617,9 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
     if rho_linear is None:
         rho_linear = float(floquet(f.arm, f.omega, {k: np.array([v]) for k, v in f.gains.items()}).rho_max[0])
     per = int(steps) if steps else _stable_steps(f, S, min_steps, K)
+    if starts is None and x0 is None:  # more segments rather than longer ones (S = 0 fits any K)
+        K, per = _split(per * K, K)
+        S = np.zeros((K, m))
     total, method, reason, converged = 0, "newton", "", False
     mu_err = x_err = np.inf
     fell_back = False
@@ -598,7 +629,7 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
         if damped and method == "newton":
             method = "damped_newton"
         if not np.isfinite(resid) and per * K * 2 <= max_steps:
-            per *= 2
+            S, K, per = _refine(f, S, K, per, None)
             continue
         if reason and not fell_back:
             fell_back = True  # more segments: less nonlinearity per segment
@@ -616,7 +647,7 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
         if reason:
             break
         if per < 2:
-            per *= 2
+            S, K, per = _refine(f, S, K, per, run)
             continue
         coarse = flow(f, S, per // 2, K)
         mult = _sorted(np.linalg.eigvals(monodromy(run["phi"])))
@@ -637,7 +668,8 @@ def periodic_orbit(arm, omega: float, gains: dict | None, x0=None, *, amplitude:
         worst = max(mu_err / multiplier_tol, x_err / x0_tol)
         doublings = int(np.clip(np.ceil(np.log2(worst) / _ORDER + 1e-9), 1, 4)) if np.isfinite(worst) else 1
         while doublings and 2 * per * K <= max_steps:
-            per *= 2
+            S, K, per = _refine(f, S, K, per, run)
+            run = None
             doublings -= 1
     phi = monodromy(run["phi"])
     mult = _sorted(np.linalg.eigvals(phi)) if np.all(np.isfinite(phi)) else np.full(m, np.nan + 0j)
