@@ -508,15 +508,14 @@ def _stable_steps(field, S, min_steps, K):
     """Steps per segment: a power of two with h rho(J) <= 3 at the start states (the order-8
     method's real stability interval is about [-6, 0]) and at least ``min_steps`` per period."""
     m = field.m
-    ref = field.nodes(0.0, 1.0, K)
-    rho = 0.0
-    for k in range(K):
-        x = S[k]
-        eps = _FD_REL * np.maximum(1.0, np.abs(x))
-        X = np.concatenate([(x[:, None] + np.eye(m) * eps), (x[:, None] - np.eye(m) * eps)], axis=1)
-        F = field(tuple(v[k, 0] for v in ref), X)
-        J = (F[:, :m] - F[:, m:]) / (2.0 * eps)
-        rho = max(rho, float(np.max(np.abs(np.linalg.eigvals(J)))))
+    ref = field.nodes(0.0, 1.0, K)  # (K, S, .): stage 0 of step k is the start of segment k
+    eps = _FD_REL * np.maximum(1.0, np.abs(S))  # (K, m)
+    plus = S[:, :, None] + np.eye(m)[None] * eps[:, None, :]  # (K, m, m): column j perturbed
+    minus = S[:, :, None] - np.eye(m)[None] * eps[:, None, :]
+    X = np.concatenate([plus, minus], axis=2).transpose(1, 0, 2).reshape(m, -1)
+    F = field(tuple(np.repeat(v[:, 0], 2 * m, axis=0) for v in ref), X).reshape(m, K, 2 * m)
+    J = ((F[:, :, :m] - F[:, :, m:]) / (2.0 * eps[None])).transpose(1, 0, 2)
+    rho = float(np.max(np.abs(np.linalg.eigvals(J))))
     need = max(min_steps / K, rho / 3.0 / K, 2.0)
     return int(2 ** np.ceil(np.log2(need)))
 
