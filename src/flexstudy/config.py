@@ -28,7 +28,7 @@ __all__ = ["check_config", "check_sweeps", "resolve_study", "resolve_schedule", 
 #: table names the workflow writes itself (results/tables/<name>.parquet)
 #: tables of the design analyses (issue 12), aggregated over every study
 DESIGN_TABLES = ("robustness", "robustness_limits", "fastest_decay")
-RESERVED_TABLES = frozenset({"verification", "fidelity", "fidelity_hifi", "mode_convergence", *DESIGN_TABLES})
+RESERVED_TABLES = frozenset({"verification", "fidelity", "fidelity_hifi", "mode_convergence", "orbits", *DESIGN_TABLES})
 #: figure names the workflow writes itself (results/figures/<name>.png)
 RESERVED_FIGURES = frozenset({"mode_convergence"})
 
