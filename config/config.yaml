@@ -42,8 +42,8 @@ studies:
     # Omega with their folds, period doublings and Neimark-Sacker points: the low-damping gains of the
     # parametric-resonance island of the stability map, and the designed 10pi gains.
     continuations:
-      island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0], ds: 0.05, ds_max: 0.2}
-      designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0], ds: 0.05, ds_max: 0.2}
+      island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0], ds: 0.1, ds_max: 0.5, max_points: 60}
+      designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0], ds: 0.1, ds_max: 0.5, max_points: 60}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -103,7 +103,7 @@ studies:
     fastest_decay: {candidates: 0, starts: 2, maxiter: 30, xtol: 2.0e-2}
     # the orbit of every case, and its continuation in Omega from the designed 1pi gains (docs/orbits.md)
     continuations:
-      designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.05, ds_max: 0.2}
+      designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.1, ds_max: 0.5, max_points: 60}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
