@@ -109,6 +109,10 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     assert all(counts[r] == 1 for r in counts if r.startswith(("figures_", "map_figures_")))
     assert {r for r in counts if r.startswith("map_figures_")} == {
         f"map_figures_{s}" for s, st in cfg.items() if "stability_map" in st or "omega_sweep" in st}
+    # the orbit of every case, and one job per configured continuation
+    assert counts.get("orbit") == sum(len(st["cases"]) for st in cfg.values())
+    assert {r for r in counts if r.startswith("continuation_") and not r.startswith("continuation_figure_")} == {
+        f"continuation_{s}_{n}" for s, st in cfg.items() for n in st.get("continuations", {})}
 
 
 def test_configfile_selects_exactly_its_studies_in_an_empty_directory(tmp_path):
@@ -184,6 +188,15 @@ def test_data_contract(smoke_run):
         png = res / "figures" / f"{name}.png"
         assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (smoke_run / "logs" / "single_link" / "taguchi" / "2pi.log").read_text().count("iteration ") >= 3
+    # the T-R orbit (the smoke config switches the single-link one off): converged, multipliers, diagnostics
+    orb = pd.read_parquet(res / "tr_manipulator" / "orbits" / "9pi.parquet")
+    assert len(orb) == 6 and orb["converged"].all()
+    assert (orb["residual"] < 1e-9).all() and (orb["multiplier_error"] < 1e-8).all()
+    assert orb["mu_max"].iloc[0] == pytest.approx(orb["mu_abs"].max())
+    table = pd.read_parquet(res / "tables" / "orbits.parquet")
+    assert list(table["case"]) == ["9pi"] and (table["multiplier_error"] < 1e-8).all()
+    assert not (res / "single_link" / "orbits").exists()
+    assert (res / "figures" / "tr_manipulator_orbit_deflection.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_noop_rerun(smoke_run):
