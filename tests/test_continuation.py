@@ -81,6 +81,7 @@ def test_period_doubling_branch_multipliers_are_exact():
     mu = np.stack([branch.points["mu_re_1"], branch.points["mu_re_2"]], axis=1)
     exact = np.sort(np.stack([-np.exp(p), -np.exp(-np.ones_like(p))], axis=1), axis=1)
     np.testing.assert_allclose(np.sort(mu, axis=1), exact, atol=1e-8)
+    assert p[-1] == pytest.approx(0.5, abs=1e-12) and branch.stop.startswith("reached the end of the range")
 
 
 def test_test_functions_change_sign_at_their_events():

@@ -411,9 +411,20 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
             continue
         un, evn = got
         pn = evn["p"]
-        if not lo <= pn <= hi:
-            stop = "left the range"
-            break
+        last = False
+        if not lo <= pn <= hi:  # the last point: on the end of the range (corrector at fixed p)
+            bound = hi if pn > hi else lo
+            pu = prob.p_of(u)
+            guess = u + (bound - pu) / (pn - pu) * (un - u)
+            e_p = np.zeros_like(u)
+            e_p[-1] = 1.0
+            got, its = _correct(prob, guess, e_p, s["corrector_tol"], int(s["max_corrector"]))
+            if got is None:
+                stop = f"left the range (no orbit found at its end {bound:g})"
+                break
+            un, evn = got
+            last = True
+            stop = f"reached the end of the range, {bound:g}"
         tn = _tangent(evn["J"], t)
         multn, psin = _point_info(prob, un, evn, tn)
         for kind in BIFURCATION_TYPES:
@@ -426,6 +437,8 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
         record(u, ev, t, mult, its)
         log.info("point %d: %s = %.8g, |mu|max %.6f, %d corrector iterations, ds %.3g, %d steps", len(rows) - 1,
                  path, ev["p"], float(np.abs(mult[0])), its, ds, prob.per * K)
+        if last:
+            break
         if its <= 3:
             ds = min(ds * (1.6 if its <= 2 else 1.3), s["ds_max"])
         # keep the step count inside the stability region as the parameter moves
