@@ -12,6 +12,7 @@ from flexstudy import load_arm
 from flexstudy.engine.stability import floquet
 from flexstudy.errors import ConfigError
 from flexstudy.report.papers.reference import PAPERS
+from flexstudy.response.periodic import periodic_response
 from flexstudy.response.orbits import _scaled_arm, match_multipliers, orbit_case, periodic_orbit
 
 ARMS = Path(__file__).parents[1] / "config" / "arms"
@@ -65,11 +66,14 @@ def _independent_shooting(arm, omega, gains, x0, method, iterations, delta=1e-5,
 
 @pytest.mark.parametrize("case", ["10pi", "12pi"])
 def test_multipliers_agree_with_independent_dop853_shooting(case):
-    """Table VI gains: DOP853 shooting from the rigid motion, finite-difference monodromy, rtol 1e-11."""
+    """Table VI gains: DOP853 shooting from the linear periodic response (the engine's periodic solver, not
+    the orbit code), finite-difference monodromy, rtol 1e-11."""
     omega = float(case[:-2]) * np.pi
     orbit = periodic_orbit(SL, omega, TABLE_VI[case])
     assert orbit.converged, orbit.reason
-    x, mult, resid = _independent_shooting(SL, omega, TABLE_VI[case], np.zeros(4), "DOP853", 8)
+    r = periodic_response(SL, omega, TABLE_VI[case])
+    x0 = np.concatenate([r.y[0], r.dy[0]])
+    x, mult, resid = _independent_shooting(SL, omega, TABLE_VI[case], x0, "DOP853", 8)
     assert resid < 1e-11
     assert match_multipliers(orbit.multipliers, mult) < 1e-6
     assert abs(orbit.mu_max - np.max(np.abs(mult))) < 1e-6
@@ -143,7 +147,8 @@ def test_orbit_case_tables():
 
 def _linear_table(arm, omega, gains):
     from flexstudy.design.study import periodic_table
-    return periodic_table(arm, omega, gains)
+    out = periodic_table(arm, omega, gains)
+    return out[0] if isinstance(out, tuple) else out
 
 
 @pytest.mark.parametrize("kw, needle", [({"x0_tol": 0.0}, "x0_tol"), ({"multiplier_tol": -1.0}, "multiplier_tol"),
