@@ -26,6 +26,7 @@ include: "workflow/rules/maps.smk"
 include: "workflow/rules/verification.smk"
 include: "workflow/rules/fidelity.smk"
 include: "workflow/rules/design.smk"
+include: "workflow/rules/orbits.smk"
 # the sweep rules are made per configured sweep: read only when the configuration has sweeps
 if SWEEPS:
 
@@ -37,7 +38,7 @@ else:
 
 # every target of the configuration; the manifest lists them, and every result file they are made from,
 # with their digests
-RESULTS = [*all_targets(), *design_targets(), *(list(rules.summary.output) if STUDIES else []), *sweep_targets()]
+RESULTS = [*all_targets(), *design_targets(), *orbit_targets(), *(list(rules.summary.output) if STUDIES else []), *sweep_targets()]
 
 
 rule all:
