@@ -91,6 +91,7 @@ __all__ = [
     "DEFAULT_TOL",
     "solve_floquet",
     "monodromy",
+    "monodromies_at",
     "propagators",
     "required_steps",
     "tree_product",
@@ -868,6 +869,26 @@ def monodromy(P, period: float, steps: int, method: str = "magnus4", trace=None,
         Text naming the case for error messages.
     """
     return solve_floquet(FunctionSystem(P, period, trace), method=method, steps=steps, context=context)
+
+
+def monodromies_at(system, steps, method: str = "magnus4", context: str = "") -> np.ndarray:
+    """Monodromy matrices of the entries of ``system``, entry ``b`` with ``steps[b]`` Magnus steps, no step control.
+
+    The engine's arithmetic (balancing, kernels) at the step counts given, e.g. a
+    :class:`FloquetResult`'s ``steps_used``: :mod:`flexstudy.engine.sensitivity` integrates
+    its tangent systems with the steps the engine chose for the value.
+
+    Returns
+    -------
+    ndarray, shape (B, m, m)
+    """
+    eng = _Engine(system, _method(method), context)
+    n = np.broadcast_to(np.asarray(steps, dtype=np.int64), (eng.batch,))
+    if np.any(n < 1):
+        raise ConfigError(f"`steps` must be whole numbers >= 1; got a minimum of {int(n.min())}")
+    phi, _ = eng.monodromies(np.arange(eng.batch), n, False)
+    eng._check(phi, "monodromy matrix")
+    return eng.unscale(phi)
 
 
 def required_steps(system, min_steps: int = 16, theta: float = 12.0, method: str = "magnus4",

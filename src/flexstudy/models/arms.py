@@ -18,7 +18,7 @@ from .modes import TipLoad, modal_constants
 from .motion import HarmonicLaw
 from ..validation import load_schema, validate
 
-__all__ = ["load_arm", "arm_from_dict", "read_yaml", "NUMERICS_DEFAULTS", "OPTIONS_DEFAULTS"]
+__all__ = ["load_arm", "arm_from_dict", "read_yaml", "parameter_path", "set_path", "NUMERICS_DEFAULTS", "OPTIONS_DEFAULTS"]
 
 NUMERICS_DEFAULTS = {
     "method": "magnus4",
@@ -144,3 +144,82 @@ def load_arm(path):
         If the file is missing, not YAML, or fails validation; the message names the file and key.
     """
     return arm_from_dict(read_yaml(path), str(path))
+
+
+# ------------------------------------------------------------------------------------------ key paths
+_PATH_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?(\.[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?)*$")
+_TOKEN_RE = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[([0-9]+)\]")
+
+
+def _tokens(path: str) -> list:
+    return [int(i) if i else n for n, i in _TOKEN_RE.findall(path)]
+
+
+def _get(data, tokens):
+    cur = data
+    for t in tokens:
+        if isinstance(t, int):
+            if not isinstance(cur, list) or t >= len(cur):
+                raise KeyError(t)
+            cur = cur[t]
+        else:
+            if not isinstance(cur, dict) or t not in cur:
+                raise KeyError(t)
+            cur = cur[t]
+    return cur
+
+
+def set_path(data, tokens, value):
+    """Write ``value`` at the key path ``tokens`` (from :func:`parameter_path`) of an arm file's content, in place."""
+    cur = data
+    for t in tokens[:-1]:
+        cur = cur[t]
+    cur[tokens[-1]] = value
+
+
+def parameter_path(data: dict, name: str, where: str = "parameter", source: str = "<arm>") -> tuple[list, float]:
+    """Key path (tokens) and nominal value of a numeric parameter of an arm file.
+
+    ``name`` is a key path into the file (``parameters.length``, ``chain[1].body.payload.mass``) or a
+    bare name of ``parameters`` (``length``, ``payload_mass``; the optional ones at their defaults).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` and ``where`` when the path does not exist or does not hold a number.
+    """
+    candidates = [name] if "." in name or "[" in name else [f"parameters.{name}", name]
+    for cand in candidates:
+        if not _PATH_RE.match(cand):
+            continue
+        toks = _tokens(cand)
+        try:
+            v = _get(data, toks)
+        except KeyError:
+            continue
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return toks, float(v)
+        raise ConfigError(f"{source}: {where}: expected a path to a numeric parameter of the arm; "
+                          f"{cand!r} holds {v!r}")
+    if name.startswith("parameters.") or "." not in name:
+        bare = name.split(".", 1)[-1]
+        params = data.get("parameters")
+        if isinstance(params, dict) and data.get("model") != "chain" and bare in _PARAM_DEFAULTS:
+            return ["parameters", bare], float(_PARAM_DEFAULTS[bare])
+    raise ConfigError(f"{source}: {where}: expected a numeric parameter of the arm "
+                      f"({', '.join(_numeric_paths(data)[:40])}); got {name!r}")
+
+
+def _numeric_paths(data, prefix="") -> list:
+    out = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if k in ("motion", "numerics", "name", "description", "model"):
+                continue
+            out += _numeric_paths(v, f"{prefix}.{k}" if prefix else k)
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            out += _numeric_paths(v, f"{prefix}[{i}]")
+    elif isinstance(data, (int, float)) and not isinstance(data, bool):
+        out.append(prefix)
+    return out

@@ -42,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from ..models.arms import arm_file_path, read_yaml
+from ..models.arms import parameter_path as _param_nominal, set_path as _set  # the arm files' key paths
 from ..errors import ConfigError
 from ..design.targets import resolve_target
 
@@ -56,8 +57,6 @@ ANALYSES = ("fastest", "design", "evaluate")
 _TILE_DEFAULT = {"omega_over_pi": 1, "omega": 1, "rho_d": 1, "decay_rate": 1}
 _SAMPLE_BLOCK = 256
 _SPECIAL = ("omega_over_pi", "omega", "rho_d", "decay_rate")
-_PATH_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?(\.[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?)*$")
-_TOKEN_RE = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[([0-9]+)\]")
 
 
 def column_name(path: str) -> str:
@@ -65,31 +64,6 @@ def column_name(path: str) -> str:
     if path.startswith("parameters."):
         path = path[len("parameters."):]
     return re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9]+", "_", path)).strip("_")
-
-
-def _tokens(path: str) -> list:
-    return [int(i) if i else n for n, i in _TOKEN_RE.findall(path)]
-
-
-def _get(data, tokens):
-    cur = data
-    for t in tokens:
-        if isinstance(t, int):
-            if not isinstance(cur, list) or t >= len(cur):
-                raise KeyError(t)
-            cur = cur[t]
-        else:
-            if not isinstance(cur, dict) or t not in cur:
-                raise KeyError(t)
-            cur = cur[t]
-    return cur
-
-
-def _set(data, tokens, value):
-    cur = data
-    for t in tokens[:-1]:
-        cur = cur[t]
-    cur[tokens[-1]] = value
 
 
 @dataclass
@@ -178,51 +152,6 @@ def _num_list(v, where):
     if not isinstance(v, list) or not v or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
         raise ConfigError(f"{where}: expected a non-empty list of numbers; got {v!r}")
     return [float(x) for x in v]
-
-
-def _param_nominal(data, name, where, source):
-    """Tokens and nominal value of a parameter axis, or a ConfigError naming what the arm offers."""
-    candidates = [name] if "." in name or "[" in name else [f"parameters.{name}", name]
-    for cand in candidates:
-        if not _PATH_RE.match(cand):
-            continue
-        toks = _tokens(cand)
-        try:
-            v = _get(data, toks)
-        except KeyError:
-            continue
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            return toks, float(v)
-        raise ConfigError(f"{source}: {where}: expected a path to a numeric parameter of the arm; "
-                          f"{cand!r} holds {v!r}")
-    if name.startswith("parameters.") or "." not in name:
-        bare = name.split(".", 1)[-1]
-        params = data.get("parameters")
-        if isinstance(params, dict) and data.get("model") != "chain" and bare in _optional_params(data):
-            return ["parameters", bare], float(_optional_params(data)[bare])
-    raise ConfigError(f"{source}: {where}: expected a numeric parameter of the arm "
-                      f"({', '.join(_numeric_paths(data)[:40])}); got {name!r}")
-
-
-def _optional_params(data):
-    from ..models.arms import _PARAM_DEFAULTS
-
-    return dict(_PARAM_DEFAULTS)
-
-
-def _numeric_paths(data, prefix="") -> list:
-    out = []
-    if isinstance(data, dict):
-        for k, v in data.items():
-            if k in ("motion", "numerics", "name", "description", "model"):
-                continue
-            out += _numeric_paths(v, f"{prefix}.{k}" if prefix else k)
-    elif isinstance(data, list):
-        for i, v in enumerate(data):
-            out += _numeric_paths(v, f"{prefix}[{i}]")
-    elif isinstance(data, (int, float)) and not isinstance(data, bool):
-        out.append(prefix)
-    return out
 
 
 def _axis_values(spec, where, log_ok=True):
