@@ -20,11 +20,11 @@ The tangent system
 Error control, as the value's
     :math:`\\partial_p\\Phi_N` differs from :math:`\\partial_p\\Phi` by :math:`O(h^p)`: the
     derivatives at :math:`N` and :math:`N/2` give the Richardson estimate
-    :math:`|d_N - d_{N/2}|/(2^p - 1)` of every multiplier's derivative; entries whose estimate
-    exceeds ``rtol * max(|d|, floor)`` for a multiplier with :math:`|\\mu| \\ge |\\rho|_{\\max}/2` are refined by doubling the count (against the previous
-    one) until it does (``floor = tol max(1, |rho|max) / scale``: a derivative below that moves
-    :math:`|\\rho|_{\\max}` by less than the value's tolerance over a change of the parameter
-    by its own scale).
+    :math:`|d_N - d_{N/2}|/(2^p - 1)` of every multiplier's derivative; entries where it exceeds
+    ``max(rtol |d|, floor)`` for a multiplier with :math:`|\\mu| \\ge |\\rho|_{\\max}/2` are
+    refined by doubling the count (against the previous one) until it does not.  ``floor =
+    tol max(1, |rho|max) / scale`` is the value's own accuracy: an error below it moves
+    :math:`|\\rho|_{\\max}` by less than ``tol`` over a change of the parameter by its scale.
 The derivatives of P
     Gains enter :math:`P` affinely: its derivative is a difference of two closed loops
     (exact).  An arm parameter (any numeric key path of the arm file, e.g. ``length``,
@@ -56,7 +56,7 @@ __all__ = ["MonodromySensitivity", "RhoSensitivity", "monodromy_sensitivity", "m
            "rho_sensitivity", "DERIVATIVE_RTOL", "ACTIVE_RTOL"]
 
 #: Requested relative accuracy of every multiplier's derivative.
-DERIVATIVE_RTOL = 1e-8
+DERIVATIVE_RTOL = 1e-7
 #: Multipliers within this relative distance of |rho|max are active (share the maximum).
 ACTIVE_RTOL = 1e-6
 #: Largest number of refinements (doublings) of the tangent's step count.
@@ -105,14 +105,57 @@ class _TangentSystem:
         return _TangentSystem(self.system, self.dP, self.entries[np.asarray(index)], self.balance)
 
 
+class _AffineTangent:
+    """The tangent systems of one arm's closed loops, affine in the gains: pieces and coefficients.
+
+    With :math:`P_b = \\sum_k c_{bk}G_k` (:meth:`flexstudy.engine.linsys.ClosedLoopSystem.affine`), the
+    tangent of entry b for a gain g is :math:`\\sum_k c_{bk}\\,\\mathrm{diag}(G_k, G_k) + \\sum_k
+    (\\partial_g c_{bk}) [[0, G_k], [0, 0]]` and for an arm parameter p
+    :math:`\\sum_k c_{bk}(\\mathrm{diag}(G_k, G_k) + [[0, \\partial_p G_k], [0, 0]])`.
+    """
+
+    def __init__(self, aff, d_pieces, dcoef, arm_slots, key):
+        self.aff, self.d_pieces, self.dcoef, self.arm_slots, self.key = aff, d_pieces, dcoef, arm_slots, key
+
+    def system(self, base_idx, G):
+        from .floquet import AffineSystem
+
+        aff, K = self.aff, self.aff.coef.shape[1]
+        A = len(self.d_pieces)
+        c = aff.coef[np.asarray(base_idx)]  # (b, K)
+        b = c.shape[0]
+        coef = np.zeros((b, G, K * (2 + A)))
+        coef[:, :, :K] = c[:, None, :]
+        coef[:, :, K:2 * K] = self.dcoef[None, :, :]  # (G, K): zero rows for arm parameters
+        for j, a in self.arm_slots.items():
+            coef[:, j, (2 + a) * K:(3 + a) * K] = c
+        d_pieces = self.d_pieces
+
+        def pieces(t):
+            g = np.asarray(aff.pieces(t), dtype=float)
+            nt, _, m, _ = g.shape
+            out = np.zeros((nt, K * (2 + A), 2 * m, 2 * m))
+            out[:, :K, :m, :m] = g
+            out[:, :K, m:, m:] = g
+            out[:, K:2 * K, :m, m:] = g
+            for a, dp in enumerate(d_pieces):
+                out[:, (2 + a) * K:(3 + a) * K, :m, m:] = dp(t)
+            return out
+
+        return AffineSystem(pieces, coef.reshape(b * G, -1), aff.period, key=self.key, owner=aff.owner)
+
+
 def _tangent(system, dP, G, base_idx, steps, method, balance, context):
     """:math:`\\Phi_N` (b, m, m) and :math:`\\partial\\Phi_N` (b, G, m, m) of base entries ``base_idx`` at ``steps`` (b,)."""
     base_idx = np.asarray(base_idx, dtype=np.int64)
     b = base_idx.size
-    entries = np.stack([np.repeat(base_idx, G), np.tile(np.arange(G), b)], axis=1)
-    bal = None if balance is None else np.concatenate([balance, balance])
-    z = monodromies_at(_TangentSystem(system, dP, entries, bal), np.repeat(np.asarray(steps, dtype=np.int64), G),
-                       method=method, context=context)
+    if isinstance(dP, _AffineTangent):
+        tsys = dP.system(base_idx, G)
+    else:
+        entries = np.stack([np.repeat(base_idx, G), np.tile(np.arange(G), b)], axis=1)
+        bal = None if balance is None else np.concatenate([balance, balance])
+        tsys = _TangentSystem(system, dP, entries, bal)
+    z = monodromies_at(tsys, np.repeat(np.asarray(steps, dtype=np.int64), G), method=method, context=context)
     m = z.shape[-1] // 2
     z = z.reshape(b, G, 2 * m, 2 * m)
     return z[:, 0, :m, :m], z[:, :, :m, m:]
@@ -149,6 +192,13 @@ def multiplier_derivatives(phi, dphi):
     return w.astype(complex), dmult, cond
 
 
+def _d_modulus(mult, dmult):
+    """:math:`\\partial|\\mu| = \\mathrm{Re}(\\bar\\mu\\,\\partial\\mu)/|\\mu|`, (B, G, m) from (B, m) and (B, G, m)."""
+    mod = np.abs(mult)
+    with np.errstate(all="ignore"):
+        return np.real(np.conj(mult)[:, None, :] * dmult) / np.where(mod > 0, mod, 1.0)[:, None, :]
+
+
 def _match(ref, other):
     """Index into ``other`` (B, m) of the multiplier nearest each of ``ref`` (B, m)."""
     d = np.abs(ref[:, :, None] - other[:, None, :])
@@ -172,6 +222,8 @@ class MonodromySensitivity:
         Eigenvalue condition numbers (large: nearly defective, the derivative is unreliable).
     error_estimate : ndarray, shape (B, G, m)
         Richardson estimate of the absolute error of ``d_multipliers``.
+    modulus_error_estimate : ndarray, shape (B, G, m)
+        The same for the derivatives of the moduli :math:`\\partial|\\mu_i|`.
     steps_used : ndarray of int, shape (B,)
     converged : ndarray of bool, shape (B,)
         The derivative of every controlled multiplier of the entry met ``rtol``.
@@ -185,6 +237,7 @@ class MonodromySensitivity:
     d_multipliers: np.ndarray
     condition: np.ndarray
     error_estimate: np.ndarray
+    modulus_error_estimate: np.ndarray
     steps_used: np.ndarray
     converged: np.ndarray
     value: FloquetResult
@@ -211,7 +264,8 @@ def monodromy_sensitivity(system, dP, n_parameters: int, result: FloquetResult |
     tol : float
         The value's accuracy (sets the derivative's absolute floor, see the module notes).
     rtol : float
-        Requested relative accuracy of the derivatives of the multipliers with
+        Requested relative accuracy (above the value's ``tol``, see the module notes) of the
+        derivatives of the multipliers with
         :math:`|\\mu| \\ge` ``control`` :math:`|\\rho|_{\\max}` (the others are returned, not controlled).
     control : float
         See ``rtol``.
@@ -248,23 +302,26 @@ def monodromy_sensitivity(system, dP, n_parameters: int, result: FloquetResult |
     ratio = np.full(B, 2.0)
 
     def estimate(dm, mm, dm_c, mm_c, r):
+        """Richardson estimates of the errors of the multipliers' derivatives and of their moduli'."""
         j = _match(mm, mm_c)
         prev = np.take_along_axis(dm_c, j[:, None, :], axis=-1)
-        return np.abs(dm - prev) / (r[:, None, None] ** p - 1.0)
+        prev_m = np.take_along_axis(mm_c, j, axis=-1)
+        f = r[:, None, None] ** p - 1.0
+        return np.abs(dm - prev) / f, np.abs(_d_modulus(mm, dm) - _d_modulus(prev_m, prev)) / f
 
-    est = estimate(dmult, mult, dmult_c, mult_c, ratio)
+    est, est_mod = estimate(dmult, mult, dmult_c, mult_c, ratio)
     floor = (tol * np.maximum(1.0, np.abs(mult[:, :1])))[:, :, None] / scale[None, :, None]  # (B, G, 1)
 
-    def ok(e, dm, mm, dph, cn, fl):
+    def ok(e, e_mod, dm, mm, dph, cn, fl):
         # the multipliers within ``control`` of |rho|max, as the value controls |rho|max; the floor also
         # covers the round-off of a derivative, eps * cond * |dPhi|
         ctl = np.abs(mm) >= control * np.abs(mm[:, :1])
-        fl = np.maximum(fl, 1e3 * np.finfo(float).eps * np.where(np.isfinite(cn), cn, 1e300)[:, None, :]
+        fl = np.maximum(fl, 1e2 * np.finfo(float).eps * np.where(np.isfinite(cn), cn, 1e300)[:, None, :]
                         * np.linalg.norm(dph, axis=(-2, -1))[:, :, None])
-        good = (e <= rtol * np.maximum(np.abs(dm), fl)) | ~ctl[:, None, :]
-        return np.all(good, axis=(1, 2))
+        good = (e <= np.maximum(rtol * np.abs(dm), fl)) & (e_mod <= np.maximum(rtol * np.abs(_d_modulus(mm, dm)), fl))
+        return np.all(good | ~ctl[:, None, :], axis=(1, 2))
 
-    conv = ok(est, dmult, mult, dphi, cond, floor)
+    conv = ok(est, est_mod, dmult, mult, dphi, cond, floor)
     for _ in range(_MAX_ROUNDS):
         sub = np.where(~conv)[0]
         if sub.size == 0:
@@ -273,13 +330,13 @@ def monodromy_sensitivity(system, dP, n_parameters: int, result: FloquetResult |
         phi_a, dphi_a = _tangent(system, dP, G, sub, n_new, method, bal, context)
         calls += 1
         mult_a, dmult_a, cond_a = multiplier_derivatives(phi_a, dphi_a)
-        est_a = estimate(dmult_a, mult_a, dmult[sub], mult[sub], np.full(sub.size, 2.0))
-        phi[sub], dphi[sub], mult[sub], dmult[sub], cond[sub], est[sub], n[sub] = \
-            phi_a, dphi_a, mult_a, dmult_a, cond_a, est_a, n_new
-        conv[sub] = ok(est_a, dmult_a, mult_a, dphi_a, cond_a, floor[sub])
+        est_a, est_mod_a = estimate(dmult_a, mult_a, dmult[sub], mult[sub], np.full(sub.size, 2.0))
+        phi[sub], dphi[sub], mult[sub], dmult[sub], cond[sub], est[sub], est_mod[sub], n[sub] = \
+            phi_a, dphi_a, mult_a, dmult_a, cond_a, est_a, est_mod_a, n_new
+        conv[sub] = ok(est_a, est_mod_a, dmult_a, mult_a, dphi_a, cond_a, floor[sub])
     return MonodromySensitivity(monodromy=phi, d_monodromy=dphi, multipliers=mult, d_multipliers=dmult,
-                                condition=cond, error_estimate=est, steps_used=n, converged=conv, value=result,
-                                engine_calls=calls)
+                                condition=cond, error_estimate=est, modulus_error_estimate=est_mod, steps_used=n,
+                                converged=conv, value=result, engine_calls=calls)
 
 
 # ------------------------------------------------------------------------------------------ arms
@@ -337,8 +394,7 @@ class RhoSensitivity:
 def _active_set(mult, dmult, active_rtol):
     """Active multipliers (one of each conjugate pair) and the gradients of their moduli, per entry."""
     mod = np.abs(mult)
-    with np.errstate(all="ignore"):
-        dmod = np.real(np.conj(mult)[:, None, :] * dmult) / np.where(mod > 0, mod, 1.0)[:, None, :]
+    dmod = _d_modulus(mult, dmult)
     act, grads = [], []
     for b in range(mult.shape[0]):
         r = mod[b, 0]
@@ -412,6 +468,7 @@ def rho_sensitivity(arm, omega: float, gains: dict, parameters, values: dict | N
     """
     from ..models.arms import arm_from_dict, parameter_path, set_path
     from .armbatch import SampledArmsSystem, sampled_arm
+    from .linsys import closed_loop
 
     model, data = _arm_data(arm, arm_data)
     names = list(model.gain_names)
@@ -460,26 +517,63 @@ def rho_sensitivity(arm, omega: float, gains: dict, parameters, values: dict | N
     base_rows = [{p: float(vals[p][b]) for p in paths} for b in range(B)]
     base_index = np.array([arm_at(r) for r in base_rows], dtype=np.int64)
     # the arm parameters' stencils: for each parameter and offset, the arm index of every point
-    steps_fd, stencils = {}, {}
+    steps_fd, stencils, stencils_1 = {}, {}, {}
     for p in arm_params:
         x = vals[p]
         h = np.where(x != 0.0, _FD_REL * np.abs(x), _FD_ABS)
         sten = [_FORWARD if x[b] == 0.0 else _CENTRAL for b in range(B)]
         steps_fd[p] = h
+        if B and np.all(x == x[0]):
+            o, w = sten[0]
+            stencils_1[p] = ([arm_at({**base_rows[0], p: float(x[0] + oo * h[0])}) for oo in o], w)
         stencils[p] = [[(w, arm_at({**base_rows[b], p: float(x[b] + o * h[b])})) for o, w in zip(*sten[b])]
                        for b in range(B)]
     kp, kd = model.gain_matrices(gains)
     shared = {}
-    sys = SampledArmsSystem(arms, omega, base_index, kp, kd, _cache=shared)
-    bal = balance_of(sys)
-    sys.balance = bal
+    G = len(parameters)
+    single = np.unique(base_index).size == 1 and all(p in stencils_1 for p in arm_params)
+    if single:  # one arm: the closed loops and their tangents are affine in the gains
+        sys = closed_loop(arms[int(base_index[0])], omega, gains)
+        aff = sys.affine()
+        single = aff is not None
+    if single:
+        used = np.array(aff.key[-1], dtype=np.int64)
+        zero = {g: np.zeros(1) for g in names}
+        dcoef = np.zeros((G, aff.coef.shape[1]))
+        for j, p in enumerate(parameters):
+            if p in names:
+                up, dn = model.gain_matrices({**zero, p: np.ones(1)}), model.gain_matrices(zero)
+                unit = np.concatenate([(up[0] - dn[0]).reshape(-1), (up[1] - dn[1]).reshape(-1)])
+                if np.any(np.delete(unit, used) != 0):  # a gain zero at every point has no piece
+                    single = False
+                dcoef[j, 1:] = unit[used]
+    if single:
+        bal = None
+        slots, d_pieces = {}, []
+        for j, p in enumerate(parameters):
+            if p in names:
+                continue
+            offs, wts = stencils_1[p]
+            parts = [(w, closed_loop(arms[ai], omega, gains).affine()) for w, ai in zip(wts, offs)]
+            h1 = float(steps_fd[p][0])
+
+            def dp(t, parts=parts, h1=h1):
+                return sum(w * np.asarray(a.pieces(t), dtype=float) for w, a in parts) / h1
+
+            slots[j] = len(d_pieces)
+            d_pieces.append(dp)
+        key = ("tangent",) + tuple(aff.key) + (tuple(parameters),)
+        dP_arg = _AffineTangent(aff, d_pieces, dcoef, slots, key)
+    else:
+        sys = SampledArmsSystem(arms, omega, base_index, kp, kd, _cache=shared)
+        bal = balance_of(sys)
+        sys.balance = bal
     num = model.numerics
     tol = float(num["tol"] if tol is None else tol)
     method = method or num["method"]
     context = f"arm '{model.name}' at Omega = {omega:.6g} rad/s (sensitivities)"
     res = solve_floquet(sys, tol=tol, method=method, theta=num["stiffness_theta"], min_steps=num["min_steps"],
                         context=context)
-    G = len(parameters)
     gain_h = {g: np.maximum(1.0, np.abs(gains[g])) for g in names}
 
     def dP(t, idx):
@@ -511,10 +605,10 @@ def rho_sensitivity(arm, omega: float, gains: dict, parameters, values: dict | N
 
     X = np.stack([gains[p] if p in names else vals[p] for p in parameters], axis=1)
     scale = np.array([max(float(np.max(np.abs(X[:, j]))), 1e-12) for j in range(G)])
-    sens = monodromy_sensitivity(sys, dP, G, result=res, tol=tol, rtol=rtol, scale=scale, balance=bal,
+    sens = monodromy_sensitivity(sys, dP_arg if single else dP, G, result=res, tol=tol, rtol=rtol, scale=scale, balance=bal,
                                  context=context)
     act, grads, dmod = _active_set(sens.multipliers, sens.d_multipliers, active_rtol)
-    err = sens.error_estimate[:, :, 0]
+    err = sens.modulus_error_estimate[:, :, 0]
     simple = np.array([a.size == 1 for a in act])
     return RhoSensitivity(parameters=parameters, values=X, rho_max=np.abs(sens.multipliers[:, 0]),
                           gradient=dmod[:, :, 0], gradient_error=err, simple=simple, active=act,
