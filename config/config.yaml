@@ -35,8 +35,12 @@ studies:
         density: {relative: 0.05}         # rho +-5 %
         payload_mass: {range: [0.0, 0.2]} # m_E 0..0.2 kg (nominal 0.1)
         drag: {relative: 0.5}             # alpha +-50 %
-    # smallest |rho|max reachable within the gain box the Taguchi design explores, per case
-    fastest_decay: {candidates: 64, starts: 3, maxiter: 60, xtol: 1.0e-2}
+    # smallest |rho|max reachable within a stated gain box, per case (BFGS with exact gradients)
+    fastest_decay:
+      box: {kp1: [0.5, 1000.0], kd1: [0.1, 100.0]}   # N m/rad, N m s/rad
+      candidates: 64
+      starts: 4
+      maxiter: 60
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -93,7 +97,11 @@ studies:
         drag_2: {relative: 0.5}            # alpha2 +-50 %
     # start points: the designed and the paper's gains only (no Sobol candidates: a T-R monodromy at
     # the stiff corners of the box costs ~10x one near the designs)
-    fastest_decay: {candidates: 0, starts: 2, maxiter: 30, xtol: 2.0e-2}
+    fastest_decay:
+      box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
+      candidates: 0
+      starts: 2
+      maxiter: 20
     taguchi:
       iterations: 60
       tolerance: 1.0e-6

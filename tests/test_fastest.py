@@ -1,17 +1,66 @@
-"""The fastest decay within the Taguchi gain box (flexstudy.design.fastest)."""
+"""The fastest decay within a stated gain box (flexstudy.design.fastest): BFGS on ln|rho|max with exact gradients."""
 
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 
 import flexstudy
-from flexstudy.design.fastest import fastest_decay, fastest_table, gain_box
-from flexstudy.design.robustness import engine_options
+from flexstudy.design.fastest import bfgs_box, check_box, fastest_decay, fastest_table, min_norm_hull
 from flexstudy.design.study import design_gains
+from flexstudy.design.targets import decay_rate
+from flexstudy.errors import ConfigError
 
 LEVELS = {"kp1": [1.0, 5.0, 25.0], "kd1": [0.5, 7.0, 26.0]}
+BOX = {"kp1": (0.5, 1000.0), "kd1": (0.1, 100.0)}
+
+
+def test_bfgs_box_finds_a_smooth_minimum_and_a_bound():
+    c = np.array([1.0, -0.5])
+
+    def quad(X):
+        return ((X - c) ** 2 * [1.0, 10.0]).sum(axis=1), 2 * (X - c) * [1.0, 10.0]
+
+    res = bfgs_box(quad, np.array([[-1.5, 1.5]]), np.array([-2.0, -2.0]), np.array([2.0, 2.0]))
+    assert np.allclose(res["X"][0], c, atol=1e-6)
+    res = bfgs_box(quad, np.array([[-1.5, 1.5]]), np.array([-2.0, -2.0]), np.array([0.5, 2.0]))
+    assert np.allclose(res["X"][0], [0.5, -0.5], atol=1e-6)  # x0 on its upper bound
+
+
+def test_bfgs_box_on_a_nonsmooth_maximum():
+    """f = max(|x0 - x1|, |x0 + x1 - 1|) + 0.1 x0: minimum 0.05 on the kink at (0.5, 0.5) ... nonsmooth, exact answer."""
+    def f(X):
+        a, b = X[:, 0] - X[:, 1], X[:, 0] + X[:, 1] - 1.0
+        va = np.abs(a) >= np.abs(b)
+        val = np.where(va, np.abs(a), np.abs(b)) + 0.1 * X[:, 0]
+        g = np.where(va[:, None], np.sign(a)[:, None] * [1.0, -1.0], np.sign(b)[:, None] * [1.0, 1.0]) + [0.1, 0.0]
+        return val, g
+
+    res = bfgs_box(f, np.array([[1.7, -0.3]]), np.array([-2.0, -2.0]), np.array([2.0, 2.0]), maxiter=200)
+    # the minimiser of max(|x0-x1|, |x0+x1-1|) + 0.1 x0: x0 = 0.5 - 0.5 * 0.1 / 1 ... checked by a fine grid
+    g = np.linspace(-2, 2, 801)
+    X = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    assert res["f"][0] <= f(X)[0].min() + 1e-6
+
+
+def test_min_norm_hull():
+    assert np.allclose(min_norm_hull(np.array([[1.0, 1.0], [1.0, -1.0]])), [1.0, 0.0])
+    assert np.allclose(min_norm_hull(np.array([[2.0, 0.0]])), [2.0, 0.0])
+    assert np.allclose(min_norm_hull(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])), [0.0, 0.0], atol=1e-9)
+
+
+def test_target_from_the_reference_gains(single_link_arm):
+    """Single-link arm at 10 pi, box kp1 in [0.5, 1000], kd1 in [0.1, 100]: sigma_min <= -50 1/s from (20, 6)
+    alone in at most 200 evaluated points."""
+    w = 10 * math.pi
+    r = fastest_decay(single_link_arm, w, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1)
+    assert decay_rate(r["rho_min"], w) <= -50.0
+    assert r["evaluations"] <= 200
+    assert r["liouville_residual"] < 1e-9 and r["at_bound"] == [] and len(r["active"]) >= 1
+    # not beaten by a brute-force grid of the box (ln k, 40 x 40)
+    kp, kd = np.meshgrid(np.geomspace(*BOX["kp1"], 40), np.geomspace(*BOX["kd1"], 40))
+    grid = flexstudy.rho_max(single_link_arm, w, {"kp1": kp.ravel(), "kd1": kd.ravel()}, tol=1e-9)
+    assert r["rho_min"] <= grid.min()
 
 
 @pytest.fixture(scope="module")
@@ -20,14 +69,14 @@ def designs(single_link_arm):
     for cid, k, rho_d in (("4pi", 4, 0.3), ("10pi", 10, 0.4)):
         w = k * math.pi
         _, levels, gains = design_gains(single_link_arm, cid, w, rho_d, LEVELS, 60)
-        out[cid] = {"omega": w, "rho_d": rho_d, "levels": levels, "rho_max": float(gains["rho_max"].iloc[0]),
+        out[cid] = {"omega": w, "rho_d": rho_d, "rho_max": float(gains["rho_max"].iloc[0]),
                     "designed": {g: float(gains[g].iloc[0]) for g in single_link_arm.gain_names}}
     return out
 
 
 @pytest.fixture(scope="module")
 def table(single_link_arm, designs):
-    return fastest_table(single_link_arm, designs, candidates=16, starts=2, maxiter=40, xtol=1e-2)
+    return fastest_table(single_link_arm, designs, box=BOX, candidates=16, starts=2, maxiter=40)
 
 
 def test_fastest_never_above_the_designed_rho(single_link_arm, designs, table):
@@ -35,37 +84,32 @@ def test_fastest_never_above_the_designed_rho(single_link_arm, designs, table):
         d = designs[r["case"]]
         designed = flexstudy.rho_max(single_link_arm, d["omega"], {k: [v] for k, v in d["designed"].items()})[0]
         assert r["rho_min"] <= designed
-        assert r["rho_min"] < r["rho_d"]  # both papers' targets are feasible at these Omega
+        assert r["rho_min"] < r["rho_d"]
 
 
 def test_fastest_is_rechecked_and_inside_the_box(single_link_arm, table):
     for _, r in table.iterrows():
         g = {k: [r[k]] for k in single_link_arm.gain_names}
-        assert flexstudy.rho_max(single_link_arm, r["omega"], g, **engine_options(None))[0] == r["rho_min"]
+        again = flexstudy.rho_max(single_link_arm, r["omega"], g, tol=1e-12)[0]
+        assert again == pytest.approx(r["rho_min"], abs=1e-7)
         for k in single_link_arm.gain_names:
             assert r[f"box_{k}_low"] <= r[k] <= r[f"box_{k}_high"]
         assert r["decay_rate"] == pytest.approx(math.log(r["rho_min"]) * r["omega"] / (2 * math.pi))
+        assert r["active_multipliers"] >= 1 and r["status"] and not r["on_constraint"]
 
 
-def test_fastest_beats_a_grid_search_of_the_box(single_link_arm, designs, table):
-    """No point of a 25 x 25 log grid of the box decays faster than the optimizer's result (within 5 %)."""
-    r = table.set_index("case").loc["10pi"]
-    box = gain_box(designs["10pi"]["levels"], single_link_arm.gain_names, [designs["10pi"]["designed"]])
-    kp, kd = np.meshgrid(np.geomspace(*box["kp1"], 25), np.geomspace(*box["kd1"], 25))
-    grid = flexstudy.rho_max(single_link_arm, 10 * math.pi, {"kp1": kp.ravel(), "kd1": kd.ravel()})
-    assert r["rho_min"] <= 1.05 * grid.min()
+@pytest.mark.parametrize("box, match", [
+    ({"kp1": (5.0, 1.0), "kd1": (0.1, 100.0)}, r"fastest_decay.box.kp1: expected 0 < low < high"),
+    ({"kp1": (0.0, 1.0), "kd1": (0.1, 100.0)}, r"fastest_decay.box.kp1"),
+    ({"kp1": (0.5, 1.0)}, r"missing \['kd1'\]"),
+    ({"kp1": "wide", "kd1": (0.1, 100.0)}, r"fastest_decay.box.kp1: expected \[low, high\]"),
+])
+def test_bad_box_is_rejected(box, match):
+    with pytest.raises(ConfigError, match=match):
+        check_box(box, ["kp1", "kd1"])
 
 
-def test_gain_box_spans_levels_and_designed_gains():
-    levels = pd.DataFrame({"factor": ["kp1"] * 3 + ["kd1"] * 3, "value": [0.0, 5.0, 25.0, 0.5, 7.0, 26.0]})
-    box = gain_box(levels, ["kp1", "kd1"], [{"kp1": 40.0, "kd1": 1.0}])
-    assert box == {"kp1": (5.0, 40.0), "kd1": (0.5, 26.0)}  # non-positive levels are left out (ln k)
-
-
-def test_single_start_at_the_optimum_stays(single_link_arm):
-    res = fastest_decay(single_link_arm, 10 * math.pi, {"kp1": (1.0, 40.0), "kd1": (0.5, 30.0)},
-                        starts_from=[{"kp1": 20.0, "kd1": 5.0}], candidates=8, starts=1, maxiter=60, xtol=1e-3)
-    again = fastest_decay(single_link_arm, 10 * math.pi, {"kp1": (1.0, 40.0), "kd1": (0.5, 30.0)},
-                          starts_from=[res["gains"]], candidates=8, starts=1, maxiter=60, xtol=1e-3)
-    assert again["rho_min"] <= res["rho_min"]
-    assert again["rho_min"] == pytest.approx(res["rho_min"], rel=1e-2)
+def test_negative_torque_limit_is_rejected(single_link_arm):
+    with pytest.raises(ConfigError, match="fastest_decay.torque_limit"):
+        fastest_decay(single_link_arm, math.pi, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0,
+                      starts=1, torque_limit=-1.0)

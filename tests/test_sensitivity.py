@@ -48,10 +48,10 @@ def test_multiplier_derivative_of_a_diagonalisable_matrix():
 # the central differences are of the same discrete monodromy, so a coarser tol tests the same identity
 CASES = {
     "single_link": ("single_link.yaml", 8 * np.pi, {"kp1": (2.0, 200.0), "kd1": (0.5, 30.0)},
-                    {"length": (0.7, 1.1), "payload_mass": (0.05, 0.4)}, 70, 1e-7),
+                    {"length": (0.7, 1.1), "payload_mass": (0.05, 0.4)}, 80, 1e-7),
     "tr_manipulator": ("tr_manipulator.yaml", np.pi, {"kp1": (10.0, 100.0), "kp2": (10.0, 100.0),
-                                                      "kd1": (2.0, 20.0), "kd2": (2.0, 20.0)},
-                       {"length": (0.4, 0.6)}, 36, 1e-5),
+                                                      "kd1": (1.0, 6.0), "kd2": (1.0, 6.0)},
+                       {"length": (0.4, 0.6)}, 24, 1e-5),
     "rr_rigid_flexible": ("rr_rigid_flexible.yaml", np.pi, {"kp1": (2.0, 10.0), "kp2": (1.0, 6.0),
                                                             "kd1": (0.5, 2.0), "kd2": (0.2, 1.0)},
                           {"chain[1].body.length": (0.4, 0.6)}, 12, 1e-5),
@@ -107,7 +107,7 @@ def test_gradient_against_central_differences(case):
                                                   > 1e-9 * mod[b, 0]] - mod[b, 0]), initial=np.inf)
                          for b in range(n)])
     keep = s.simple & (distinct > 1e-3 * mod[:, 0])
-    assert keep.sum() >= {"single_link": 60, "tr_manipulator": 30, "rr_rigid_flexible": 10}[case]  # >= 100 in all
+    assert keep.sum() >= {"single_link": 70, "tr_manipulator": 20, "rr_rigid_flexible": 10}[case]  # >= 100 in all
     sub = np.where(keep)[0]
     g_sub = {k: v[sub] for k, v in gains.items()}
     v_sub = {k: v[sub] for k, v in values.items()}

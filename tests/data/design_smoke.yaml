@@ -15,7 +15,7 @@ studies:
       parameters:
         payload_mass: {range: [0.05, 0.15]}
         youngs_modulus: {relative: 0.1, distribution: normal}
-    fastest_decay: {candidates: 8, starts: 2, maxiter: 5, xtol: 0.05}
+    fastest_decay: {box: {kp1: [0.5, 1000.0], kd1: [0.1, 100.0]}, candidates: 8, starts: 2, maxiter: 5, xtol: 0.05}
     cases:
       10pi:
         omega_over_pi: 10

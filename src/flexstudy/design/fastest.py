@@ -1,28 +1,33 @@
-"""The fastest decay each Omega allows: the smallest |rho|max within the gain box of the Taguchi design.
+"""The fastest decay each Omega allows within a box of gains the user states: a nonsmooth quasi-Newton search.
 
-The papers pick :math:`\\rho_d` by hand.  Whether it was demanding or easy, and
-where a target is infeasible, is answered by the smallest :math:`|\\rho|_{\\max}`
-the PD law can reach at that :math:`\\Omega`, within the region of gains the Taguchi
-design explores:
+The papers pick :math:`\\rho_d` by hand.  Whether it was demanding or easy is answered by the
+smallest :math:`|\\rho|_{\\max}` the PD law reaches at that :math:`\\Omega` within a box of gains
+stated in the configuration (``fastest_decay.box``: physical limits of the drive, never the
+levels a Taguchi design happened to visit), optionally under a limit on the peak actuator torque
+of the periodic response:
 
-* **gain box**: per gain, from the smallest to the largest positive level value
-  the iterated Taguchi design visited (its ``taguchi_levels`` table, which
-  contains the initial levels), widened to contain the designed gains; the search
-  runs in :math:`\\ln k` inside that box;
-* **start points**: the designed gains, the paper's gains where given, and a
-  scrambled Sobol sample of ``candidates`` points of the box, evaluated in one
-  batched engine call; the ``starts`` best distinct points start
-* **a bounded compass (pattern) search** on :math:`\\ln|\\rho|_{\\max}`, all starts in
-  one batch per iteration: each start polls :math:`\\pm h` along every
-  :math:`\\ln k_i` (clipped to the box), moves to its best improving poll, or halves
-  :math:`h` when none improves, until :math:`h <` ``xtol`` or ``maxiter`` iterations.
-  :math:`|\\rho|_{\\max}` is not differentiable where two multipliers have equal modulus,
-  which is typically where its minimum lies, so a derivative-free method is used;
-* **check**: the best point is re-evaluated by :func:`flexstudy.engine.stability.floquet`
-  (its Liouville residual is reported).
+* **objective**: :math:`f(x) = \\ln|\\rho|_{\\max}(e^x)` in :math:`x = \\ln k`, with its exact
+  gradient from :func:`flexstudy.engine.sensitivity.rho_sensitivity` (the gradient of the
+  largest multiplier; :math:`f` is nonsmooth where two multipliers share the largest modulus,
+  which is where its minimum typically lies);
+* **method**: BFGS with an inexact weak-Wolfe line search (bisection and doubling), the method
+  Lewis and Overton show to converge on nonsmooth functions such as spectral radii (HANSO's
+  first phase), with the box handled by projection (variables at a bound whose gradient points
+  outward are held there; the inverse Hessian is reset when that set changes); every start in
+  one batched evaluation per line-search trial;
+* **starts**: the given gain sets (e.g. the designed and the paper's gains) and the best of
+  ``candidates`` scrambled Sobol points of the box (one batched value call), ``starts`` in all;
+* **torque limit** (optional, N m): a trial point whose periodic response exceeds the limit is
+  rejected by the line search (the feasible set is approached from inside);
+* **result**: the best start's point, re-evaluated; which gains sit on a bound, whether the
+  torque limit is active (within 1 %), the active multipliers (those within
+  :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL` of the largest modulus) and the
+  stationarity measure: the norm of the smallest element of the convex hull of the active
+  multipliers' gradients projected on the free gains (0 at a Clarke-stationary point).
 
-Because the designed gains are a start point and the search only accepts
-improvements, :math:`\\rho_{\\min}` is never above the designed :math:`|\\rho|_{\\max}`.
+:math:`\\rho_{\\min}` is never above the best start's :math:`|\\rho|_{\\max}` (the search only
+accepts decrease).  It is the best point found, not a proven global minimum: two budgets of
+starts (e.g. 4 and 16) are compared in the tests.
 """
 
 from __future__ import annotations
@@ -34,9 +39,10 @@ import numpy as np
 import pandas as pd
 
 from ..engine.stability import floquet
+from ..errors import ConfigError
 from .targets import decay_rate
 
-__all__ = ["gain_box", "fastest_decay", "fastest_table"]
+__all__ = ["gain_box", "fastest_decay", "fastest_table", "bfgs_box", "min_norm_hull", "check_box"]
 
 log = logging.getLogger(__name__)
 
@@ -61,10 +67,185 @@ def gain_box(levels: pd.DataFrame, names, extra=()) -> dict:
     return box
 
 
+#: Weak-Wolfe constants of the line search and its largest number of trials per iteration.
+_C1, _C2, _TRIALS = 1e-4, 0.9, 30
+#: Torque limit active within this relative distance.
+_TORQUE_ACTIVE = 1e-2
+
+
+def min_norm_hull(V: np.ndarray) -> np.ndarray:
+    """The smallest-norm point of the convex hull of the rows of ``V`` (a, G) (Frank-Wolfe with exact line search)."""
+    V = np.atleast_2d(np.asarray(V, dtype=float))
+    w = np.zeros(V.shape[0])
+    w[int(np.argmin(np.einsum("ij,ij->i", V, V)))] = 1.0
+    x = w @ V
+    for _ in range(500):
+        i = int(np.argmin(V @ x))
+        d = V[i] - x
+        dd = float(d @ d)
+        if dd <= 0 or -(x @ d) <= 1e-15 * max(float(x @ x), 1e-300):
+            break
+        gam = min(1.0, max(0.0, -(x @ d) / dd))
+        w *= 1.0 - gam
+        w[i] += gam
+        x = w @ V
+    return x
+
+
+def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol: float = 1e-10):
+    """Minimise a (possibly nonsmooth) function over a box by BFGS with a weak-Wolfe line search, many starts at once.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(X)`` with X (p, G) returns ``f`` (p,) and its gradient ``g`` (p, G); ``f = inf``
+        marks an infeasible point (the line search backtracks from it).
+    X0 : ndarray, shape (n, G)
+        Start points (inside the box).
+    lo, hi : ndarray, shape (G,)
+        The box.
+    maxiter : int
+        BFGS iterations per start.
+    xtol : float
+        A line search that cannot move any variable by more than this stops the start.
+    gtol : float
+        Norm of the projected gradient at which a start stops (a smooth minimum).
+
+    Returns
+    -------
+    dict
+        ``X`` (n, G), ``f`` (n,), ``g`` (n, G), ``iterations`` (n,), ``status`` (n,) of
+        ``"gradient"``, ``"line search"``, ``"step"`` or ``"maxiter"``, ``evaluations`` (points evaluated).
+    """
+    X = np.clip(np.array(X0, dtype=float), lo, hi)
+    n, G = X.shape
+    f, g = evaluate(X)
+    f, g = np.asarray(f, dtype=float).copy(), np.asarray(g, dtype=float).copy()
+    evals = n
+    H = np.tile(np.eye(G), (n, 1, 1))
+    free_prev = np.ones((n, G), dtype=bool)
+    iters = np.zeros(n, dtype=int)
+    status = np.array(["maxiter"] * n, dtype=object)
+    run = np.isfinite(f)
+    status[~run] = "infeasible start"
+    while run.any():
+        A = np.where(run)[0]
+        at_lo = (X[A] <= lo + 1e-12) & (g[A] > 0)
+        at_hi = (X[A] >= hi - 1e-12) & (g[A] < 0)
+        free = ~(at_lo | at_hi)
+        changed = np.any(free != free_prev[A], axis=1)
+        H[A[changed]] = np.eye(G)
+        free_prev[A] = free
+        pg = np.where(free, g[A], 0.0)
+        small = np.linalg.norm(pg, axis=1) <= gtol
+        status[A[small]] = "gradient"
+        run[A[small]] = False
+        A, free, pg = A[~small], free[~small], pg[~small]
+        if A.size == 0:
+            break
+        Hf = H[A] * free[:, :, None] * free[:, None, :]
+        d = -np.einsum("aij,aj->ai", Hf, pg)
+        bad = np.einsum("ai,ai->a", d, pg) >= 0
+        H[A[bad]] = np.eye(G)
+        d[bad] = -pg[bad]
+        t = np.ones(A.size)
+        tl, th = np.zeros(A.size), np.full(A.size, np.inf)
+        pend = np.ones(A.size, dtype=bool)
+        acc = np.zeros(A.size, dtype=bool)
+        Xn, fn, gn = X[A].copy(), f[A].copy(), g[A].copy()
+        for _ in range(_TRIALS):
+            P = np.where(pend)[0]
+            if P.size == 0:
+                break
+            Xt = np.clip(X[A[P]] + t[P, None] * d[P], lo, hi)
+            step = Xt - X[A[P]]
+            tiny = np.max(np.abs(step), axis=1) < xtol
+            ft, gt = evaluate(Xt)
+            ft, gt = np.asarray(ft, dtype=float), np.asarray(gt, dtype=float)
+            evals += P.size
+            slope0 = np.einsum("ai,ai->a", g[A[P]], step)
+            armijo = np.isfinite(ft) & (ft <= f[A[P]] + _C1 * slope0)
+            wolfe = np.einsum("ai,ai->a", np.where(np.isfinite(gt), gt, 0.0), step) >= _C2 * slope0
+            for k, a in enumerate(P.tolist()):
+                if armijo[k] and (wolfe[k] or tiny[k]):
+                    acc[a], pend[a] = True, False
+                    Xn[a], fn[a], gn[a] = Xt[k], ft[k], gt[k]
+                elif tiny[k]:
+                    pend[a] = False  # no acceptable step of a useful size: a (nonsmooth) minimum
+                elif not armijo[k]:
+                    th[a] = t[a]
+                    t[a] = 0.5 * (tl[a] + th[a])
+                else:
+                    tl[a] = t[a]
+                    t[a] = 2.0 * t[a] if not np.isfinite(th[a]) else 0.5 * (tl[a] + th[a])
+        # an Armijo point found on the way is kept even if the curvature condition never held
+        for a in np.where(~acc)[0].tolist():
+            status[A[a]] = "line search"
+            run[A[a]] = False
+        for a in np.where(acc)[0].tolist():
+            b = A[a]
+            sv, yv = Xn[a] - X[b], gn[a] - g[b]
+            sy = float(sv @ yv)
+            if sy > 1e-12 * float(np.linalg.norm(sv) * np.linalg.norm(yv)):
+                rho_ = 1.0 / sy
+                V = np.eye(G) - rho_ * np.outer(sv, yv)
+                H[b] = V @ H[b] @ V.T + rho_ * np.outer(sv, sv)
+            moved = np.max(np.abs(sv))
+            X[b], f[b], g[b] = Xn[a], fn[a], gn[a]
+            iters[b] += 1
+            if moved < xtol:
+                status[b], run[b] = "step", False
+            elif iters[b] >= maxiter:
+                status[b], run[b] = "maxiter", False
+    return {"X": X, "f": f, "g": g, "iterations": iters, "status": status, "evaluations": evals}
+
+
+def _peak_torque(arm, omega, gains: dict, spec: dict | None = None) -> float:
+    """Largest peak actuator torque (N m) of the periodic response for one gain set."""
+    from ..response.inverse import inverse_dynamics
+    from ..response.periodic import periodic_response
+
+    spec = spec or {}
+    resp = periodic_response(arm, omega, {k: float(v) for k, v in gains.items()}, points=int(spec.get("points", 201)),
+                             substeps=int(spec.get("substeps", 8)))
+    inv = inverse_dynamics(arm, omega, resp)
+    return max(float(np.max(np.abs(inv[f"tau{j + 1}"]))) for j in range(arm.n_actuated))
+
+
+def check_box(box: dict, names, where: str = "fastest_decay.box") -> dict:
+    """``{gain: (low, high)}`` with 0 < low < high for every gain, or a ConfigError naming the key."""
+    if not isinstance(box, dict):
+        raise ConfigError(f"{where}: expected a mapping of every gain to [low, high]; got {box!r}")
+    missing = [n for n in names if n not in box]
+    extra = [k for k in box if k not in names]
+    if missing or extra:
+        raise ConfigError(f"{where}: expected exactly the gains {list(names)}; missing {missing}, unexpected {extra}")
+    out = {}
+    for n in names:
+        v = box[n]
+        try:
+            low, high = (float(x) for x in v)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}.{n}: expected [low, high] (numbers); got {v!r}") from None
+        if not (np.isfinite(low) and np.isfinite(high) and 0 < low < high):
+            raise ConfigError(f"{where}.{n}: expected 0 < low < high (the search runs in ln k); got [{low}, {high}]")
+        out[n] = (low, high)
+    return out
+
+
+def check_in_box(gains: dict, box: dict, where: str) -> None:
+    """A ConfigError naming ``where`` if a gain set lies outside the box."""
+    for n, (low, high) in box.items():
+        v = float(gains[n])
+        if not low <= v <= high:
+            raise ConfigError(f"{where}.{n}: must lie in the box [{low}, {high}]; got {v}")
+
+
 def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int = 64, starts: int = 4,
-                  maxiter: int = 200, xtol: float = 1e-3, seed: int = 0, engine: dict | None = None,
+                  maxiter: int = 100, xtol: float = 1e-6, seed: int = 0, torque_limit: float | None = None,
+                  efforts: dict | None = None, engine: dict | None = None,
                   logger: logging.Logger | None = None) -> dict:
-    """Smallest :math:`|\\rho|_{\\max}` over a box of gains at one Omega (module docstring).
+    """Smallest :math:`|\\rho|_{\\max}` over a user-stated box of gains at one Omega (module docstring).
 
     Parameters
     ----------
@@ -72,106 +253,138 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     omega : float
         rad/s.
     box : dict
-        ``{gain: (low, high)}``, low > 0.
+        ``{gain: (low, high)}``, 0 < low < high (N m/rad, N m s/rad).
     starts_from : iterable of dict
-        Gain sets always used as start points (the designed gains first).
+        Gain sets always used as start points (clipped to the box); None entries are skipped.
     candidates : int
-        Sobol points of the box evaluated to pick further starts.
+        Sobol points of the box evaluated (values only, one batch) to pick further starts.
     starts : int
-        Start points of the pattern search.
+        Start points of the search in all.
     maxiter : int
-        Pattern-search iterations (each one batched engine call).
+        BFGS iterations per start.
     xtol : float
-        Final step in :math:`\\ln k`.
+        Smallest useful move in :math:`\\ln k`.
     seed : int
         Seed of the scrambled Sobol sequence.
+    torque_limit : float, optional
+        Largest peak actuator torque of the periodic response, N m (> 0).
+    efforts : dict, optional
+        ``points``, ``substeps`` of the periodic response for the torque.
     engine : dict, optional
-        Options of :func:`flexstudy.engine.stability.floquet` (``tol`` defaults to
-        :data:`flexstudy.design.robustness.ENGINE_TOL`).
+        ``tol`` of |rho|max (default :data:`flexstudy.design.robustness.ENGINE_TOL`).
 
     Returns
     -------
     dict
-        ``gains``, ``rho_min``, ``liouville_residual``, ``evaluations``, ``iterations``, ``at_bound``
-        (gains at a box bound), ``start_rho`` (|rho|max of the start points).
+        ``gains``, ``rho_min``, ``liouville_residual``, ``error_estimate``, ``evaluations`` (points
+        evaluated, value and gradient), ``engine_calls``, ``iterations``, ``status``, ``at_bound``
+        (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
+        ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``.
     """
     from scipy.stats import qmc
 
+    from ..engine.sensitivity import rho_sensitivity
     from .robustness import engine_options
 
     logger = logger or log
-    kw = engine_options(engine)
     names = list(arm.gain_names)
-    g = len(names)
+    box = check_box(box, names)
+    if torque_limit is not None and not (np.isfinite(torque_limit) and torque_limit > 0):
+        raise ConfigError(f"fastest_decay.torque_limit: expected a number > 0 N m; got {torque_limit!r}")
+    tol = float(engine_options(engine).get("tol", 1e-7))
+    G = len(names)
     lo = np.log([box[n][0] for n in names])
     hi = np.log([box[n][1] for n in names])
-    evals = 0
+    count = {"calls": 0, "points": 0}
 
-    def rho(X):
-        nonlocal evals
-        evals += X.shape[0]
-        r = floquet(arm, omega, {n: np.exp(X[:, i]) for i, n in enumerate(names)}, **kw)
-        return np.log(np.asarray(r.rho_max, dtype=float))
+    def sens(X):
+        k = np.exp(X)
+        s = rho_sensitivity(arm, omega, {n: k[:, i] for i, n in enumerate(names)}, names, tol=tol)
+        count["calls"] += s.engine_calls
+        count["points"] += X.shape[0]
+        return s, k
 
-    fixed = [np.clip(np.log([float(s[n]) for n in names]), lo, hi) for s in starts_from if s]
-    sob = qmc.Sobol(d=g, scramble=True, seed=seed).random(int(candidates))
-    X0 = np.vstack(fixed + [lo + sob * (hi - lo)])
-    f0 = rho(X0)
-    order = np.argsort(f0, kind="stable")
-    pick = [0] if fixed else []  # the designed gains always start
+    def evaluate(X):
+        s, k = sens(X)
+        f = np.log(s.rho_max)
+        g = s.gradient * k / s.rho_max[:, None]
+        if torque_limit is not None:
+            for b in range(X.shape[0]):
+                if np.isfinite(f[b]) and _peak_torque(arm, omega, dict(zip(names, k[b])), efforts) > torque_limit:
+                    f[b] = np.inf
+        return f, g
+
+    fixed = [np.clip(np.log([float(s_[n]) for n in names]), lo, hi) for s_ in starts_from if s_]
+    pool = np.vstack(fixed + [lo + qmc.Sobol(d=G, scramble=True, seed=seed).random(int(candidates)) * (hi - lo)]
+                     if candidates else fixed) if (fixed or candidates) else np.zeros((0, G))
+    if pool.shape[0] == 0:
+        raise ConfigError("fastest_decay: no start point (give start gains or `candidates` > 0)")
+    if candidates:
+        r0 = floquet(arm, omega, {n: np.exp(pool[:, i]) for i, n in enumerate(names)}, tol=tol)
+        count["calls"] += 1
+        f0 = np.log(r0.rho_max)
+    else:
+        f0 = np.zeros(pool.shape[0])
+    order = list(range(len(fixed))) + [int(i) for i in np.argsort(f0[len(fixed):], kind="stable") + len(fixed)]
+    pick = []
     for i in order:
         if len(pick) >= starts:
             break
-        if all(np.max(np.abs(X0[i] - X0[j])) > 1e-9 for j in pick):
-            pick.append(int(i))
-    X, F = X0[pick].copy(), f0[pick].copy()
-    h = np.full(len(pick), 0.125 * max(float(np.max(hi - lo)), 1e-3))
-    eye = np.vstack([np.eye(g), -np.eye(g)])
-    it = 0
-    while it < maxiter and np.any(h >= xtol):
-        it += 1
-        act = np.where(h >= xtol)[0]
-        polls = np.clip(X[act, None, :] + h[act, None, None] * eye[None], lo, hi)  # (a, 2g, g)
-        fp = rho(polls.reshape(-1, g)).reshape(len(act), 2 * g)
-        best = np.argmin(fp, axis=1)
-        for k, a in enumerate(act):
-            if fp[k, best[k]] < F[a] - 1e-12:
-                X[a], F[a] = polls[k, best[k]], fp[k, best[k]]
-            else:
-                h[a] *= 0.5
-    b = int(np.argmin(F))
-    gains = {n: float(np.exp(X[b, i])) for i, n in enumerate(names)}
-    chk = floquet(arm, omega, {n: np.array([v]) for n, v in gains.items()}, **kw)
-    rho_min = float(chk.rho_max[0])
-    at_bound = [n for i, n in enumerate(names) if X[b, i] <= lo[i] + 1e-12 or X[b, i] >= hi[i] - 1e-12]
-    logger.info("Omega = %.6g rad/s: rho_min = %.10g at %s (%d evaluations, %d iterations; at the box bound: %s)",
-                omega, rho_min, gains, evals, it, at_bound or "none")
-    return {"gains": gains, "rho_min": rho_min, "liouville_residual": float(chk.liouville_residual[0]),
-            "evaluations": evals + 1, "iterations": it, "at_bound": at_bound,
-            "start_rho": np.exp(f0[pick]).tolist()}
+        if all(np.max(np.abs(pool[i] - pool[j])) > 1e-9 for j in pick):
+            pick.append(i)
+    X0 = pool[pick]
+    if torque_limit is not None:
+        feas = [np.isfinite(evaluate(X0[i:i + 1])[0][0]) for i in range(X0.shape[0])]
+        if not any(feas):
+            raise ConfigError(f"fastest_decay.torque_limit: no start point meets the limit of {torque_limit} N m")
+    res = bfgs_box(evaluate, X0, lo, hi, maxiter=maxiter, xtol=xtol)
+    b = int(np.argmin(res["f"]))
+    xb = res["X"][b]
+    s, k = sens(xb[None])
+    gains = {n: float(k[0, i]) for i, n in enumerate(names)}
+    rho_min = float(s.rho_max[0])
+    at_bound = [n for i, n in enumerate(names) if xb[i] <= lo[i] + 1e-9 or xb[i] >= hi[i] - 1e-9]
+    grads = s.active_gradients[0] * k[0][None, :] / rho_min  # in ln k
+    free = np.array([n not in at_bound for n in names])
+    stat = float(np.linalg.norm(min_norm_hull(grads[:, free]))) if free.any() else 0.0
+    torque = _peak_torque(arm, omega, gains, efforts) if torque_limit is not None else float("nan")
+    on_constraint = bool(torque_limit is not None and torque >= (1 - _TORQUE_ACTIVE) * torque_limit)
+    active = [complex(s.multipliers[0, i]) for i in s.active[0]]
+    logger.info("Omega = %.6g rad/s: rho_min = %.10g at %s (%d points, %d engine calls; status %s; at a bound: %s; "
+                "active multipliers %s; stationarity %.2e)", omega, rho_min, gains, count["points"], count["calls"],
+                res["status"][b], at_bound or "none", active, stat)
+    return {"gains": gains, "rho_min": rho_min, "liouville_residual": float(s.liouville_residual[0]),
+            "error_estimate": float(s.sensitivity.value.error_estimate[0]), "evaluations": count["points"],
+            "engine_calls": count["calls"], "iterations": int(res["iterations"][b]), "status": str(res["status"][b]),
+            "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
+            "stationarity": stat, "start_rho": np.exp(res["f"]).tolist()}
 
 
-def fastest_table(arm, cases: dict, logger: logging.Logger | None = None, **kw) -> pd.DataFrame:
+def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = None, **kw) -> pd.DataFrame:
     """:func:`fastest_decay` for every case of a study, as one tidy table.
 
     Parameters
     ----------
     cases : dict
-        ``{case: {"omega", "rho_d", "designed": gains, "rho_max": designed |rho|max, "levels": taguchi_levels
-        table, "paper": gains or None}}``.
+        ``{case: {"omega", "rho_d", "designed": gains, "rho_max": designed |rho|max, "paper": gains or None}}``
+        (the designed and the paper's gains, clipped to the box, are start points).
+    box : dict
+        ``{gain: [low, high]}``, the box of every case (:func:`check_box`).
 
     Returns
     -------
     DataFrame
         case, omega (rad/s), omega_over_pi, rho_d, decay_rate_d (1/s), rho_max_designed, the gains,
-        rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, evaluations,
-        liouville_residual.
+        rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, on_constraint,
+        peak_torque (N m, NaN without a limit), active_multipliers, active_moduli, stationarity, status,
+        evaluations (points), engine_calls, liouville_residual, error_estimate.
     """
     rows = []
     names = list(arm.gain_names)
+    box = check_box(box, names)
     for cid, c in cases.items():
-        box = gain_box(c["levels"], names, extra=[c["designed"]])
-        res = fastest_decay(arm, c["omega"], box, starts_from=[c["designed"], c.get("paper")], logger=logger, **kw)
+        starts = [{n: float(np.clip(g[n], *box[n])) for n in names} for g in (c["designed"], c.get("paper")) if g]
+        res = fastest_decay(arm, c["omega"], box, starts_from=starts, logger=logger, **kw)
         row = {"case": cid, "omega": float(c["omega"]), "omega_over_pi": float(c["omega"] / math.pi),
                "rho_d": float(c["rho_d"]), "decay_rate_d": float(decay_rate(c["rho_d"], c["omega"])),
                "rho_max_designed": float(c["rho_max"])}
@@ -179,8 +392,12 @@ def fastest_table(arm, cases: dict, logger: logging.Logger | None = None, **kw) 
         row.update(rho_min=res["rho_min"], decay_rate=float(decay_rate(res["rho_min"], c["omega"])))
         for n in names:
             row[f"box_{n}_low"], row[f"box_{n}_high"] = box[n]
-        row.update(at_bound=",".join(res["at_bound"]), evaluations=int(res["evaluations"]),
-                   liouville_residual=res["liouville_residual"])
+        row.update(at_bound=",".join(res["at_bound"]), on_constraint=bool(res["on_constraint"]),
+                   peak_torque=float(res["peak_torque"]), active_multipliers=len(res["active"]),
+                   active_moduli=",".join(f"{abs(z):.10g}" for z in res["active"]),
+                   stationarity=float(res["stationarity"]), status=res["status"],
+                   evaluations=int(res["evaluations"]), engine_calls=int(res["engine_calls"]),
+                   liouville_residual=res["liouville_residual"], error_estimate=res["error_estimate"])
         rows.append(row)
     return pd.DataFrame(rows)
 
