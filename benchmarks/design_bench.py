@@ -82,8 +82,9 @@ def main():
         res[name] = cpu_r
         print(f"robustness, {arm.name} {cid}, 1000 samples: {cpu_r:.3f} s CPU ({wall_r:.3f} s wall); "
               f"P(meets rho_d) = {df['meets_target'].mean():.3f}, steps {df['steps'].min()}..{df['steps'].max()}")
-        kw = {"candidates": 64, "starts": 3, "maxiter": 60, "xtol": 1e-2} if name == "sl" else \
-             {"candidates": 0, "starts": 2, "maxiter": 30, "xtol": 2e-2}
+        kw = {"box": {"kp1": (0.5, 1000.0), "kd1": (0.1, 100.0)}, "candidates": 16, "starts": 2, "maxiter": 30} \
+            if name == "sl" else {"box": {"kp1": (0.1, 30.0), "kp2": (0.01, 30.0), "kd1": (0.01, 40.0),
+                                          "kd2": (0.01, 40.0)}, "candidates": 0, "starts": 1, "maxiter": 5}
         cpu_f, wall_f, ft = best(lambda: fastest_table(arm, {cid: d}, **kw), 1)
         print(f"fastest decay, {arm.name} {cid}: {cpu_f:.3f} s CPU ({wall_f:.3f} s wall); rho_min = "
               f"{ft['rho_min'].iloc[0]:.6g} ({int(ft['evaluations'].iloc[0])} gain sets)")

@@ -38,9 +38,9 @@ studies:
     # smallest |rho|max reachable within a stated gain box, per case (BFGS with exact gradients)
     fastest_decay:
       box: {kp1: [0.5, 1000.0], kd1: [0.1, 100.0]}   # N m/rad, N m s/rad
-      candidates: 64
-      starts: 4
-      maxiter: 60
+      candidates: 16
+      starts: 2
+      maxiter: 30
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -95,13 +95,13 @@ studies:
         payload_mass: {range: [0.0, 0.01]} # m_E 0..10 g (the flexible link itself weighs 47 g)
         drag_1: {relative: 0.5}            # alpha1 +-50 %
         drag_2: {relative: 0.5}            # alpha2 +-50 %
-    # start points: the designed and the paper's gains only (no Sobol candidates: a T-R monodromy at
-    # the stiff corners of the box costs ~10x one near the designs)
+    # start point: the designed gains only, few iterations (no Sobol candidates: a T-R monodromy at
+    # the stiff corners of the box costs ~10x one near the designs, and each gradient ~20x a value)
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
       candidates: 0
-      starts: 2
-      maxiter: 20
+      starts: 1
+      maxiter: 5
     taguchi:
       iterations: 60
       tolerance: 1.0e-6

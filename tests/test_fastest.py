@@ -18,7 +18,7 @@ BOX = {"kp1": (0.5, 1000.0), "kd1": (0.1, 100.0)}
 def test_bfgs_box_finds_a_smooth_minimum_and_a_bound():
     c = np.array([1.0, -0.5])
 
-    def quad(X):
+    def quad(X, gradient=True):
         return ((X - c) ** 2 * [1.0, 10.0]).sum(axis=1), 2 * (X - c) * [1.0, 10.0]
 
     res = bfgs_box(quad, np.array([[-1.5, 1.5]]), np.array([-2.0, -2.0]), np.array([2.0, 2.0]))
@@ -29,7 +29,7 @@ def test_bfgs_box_finds_a_smooth_minimum_and_a_bound():
 
 def test_bfgs_box_on_a_nonsmooth_maximum():
     """f = max(|x0 - x1|, |x0 + x1 - 1|) + 0.1 x0: minimum 0.05 on the kink at (0.5, 0.5) ... nonsmooth, exact answer."""
-    def f(X):
+    def f(X, gradient=True):
         a, b = X[:, 0] - X[:, 1], X[:, 0] + X[:, 1] - 1.0
         va = np.abs(a) >= np.abs(b)
         val = np.where(va, np.abs(a), np.abs(b)) + 0.1 * X[:, 0]

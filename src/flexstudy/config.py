@@ -246,6 +246,10 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
                     f"{source}: {key}.transient.x0: expected {2 * arm.n} entries [y; dy] for arm '{arm.name}'; "
                     f"got {len(tr['x0'])}"
                 )
+        if "fastest_decay" in study:  # every gain in the box, 0 < low < high (the schema checks the types)
+            from .design.fastest import check_box
+
+            check_box(study["fastest_decay"]["box"], arm.gain_names, where=f"{source}: {where}.fastest_decay.box")
         if "schedule" in study:
             lo, hi = study["schedule"]["omega_over_pi"]
             if not lo < hi:

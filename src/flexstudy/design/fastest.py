@@ -67,6 +67,10 @@ def gain_box(levels: pd.DataFrame, names, extra=()) -> dict:
     return box
 
 
+#: Requested accuracy of |rho|max in the search (absolute below 1): ln|rho|max needs |rho|max resolved.
+FASTEST_TOL = 1e-9
+#: |rho|max below RESOLUTION * tol is not resolved (its relative error may reach 1 %).
+RESOLUTION = 100.0
 #: Weak-Wolfe constants of the line search and its largest number of trials per iteration.
 _C1, _C2, _TRIALS = 1e-4, 0.9, 30
 #: Torque limit active within this relative distance.
@@ -98,8 +102,9 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
     Parameters
     ----------
     evaluate : callable
-        ``evaluate(X)`` with X (p, G) returns ``f`` (p,) and its gradient ``g`` (p, G); ``f = inf``
-        marks an infeasible point (the line search backtracks from it).
+        ``evaluate(X, gradient)`` with X (p, G) returns ``f`` (p,) and, if ``gradient``, its gradient
+        ``g`` (p, G) (else None); ``f = inf`` marks an infeasible point (the line search backtracks
+        from it).  A trial point's gradient is asked for only where the sufficient decrease holds.
     X0 : ndarray, shape (n, G)
         Start points (inside the box).
     lo, hi : ndarray, shape (G,)
@@ -115,13 +120,14 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
     -------
     dict
         ``X`` (n, G), ``f`` (n,), ``g`` (n, G), ``iterations`` (n,), ``status`` (n,) of
-        ``"gradient"``, ``"line search"``, ``"step"`` or ``"maxiter"``, ``evaluations`` (points evaluated).
+        ``"gradient"``, ``"line search"``, ``"step"`` or ``"maxiter"``, ``evaluations`` (points
+        evaluated), ``gradients`` (of them, with the gradient).
     """
     X = np.clip(np.array(X0, dtype=float), lo, hi)
     n, G = X.shape
-    f, g = evaluate(X)
+    f, g = evaluate(X, True)
     f, g = np.asarray(f, dtype=float).copy(), np.asarray(g, dtype=float).copy()
-    evals = n
+    evals, grads = n, n
     H = np.tile(np.eye(G), (n, 1, 1))
     free_prev = np.ones((n, G), dtype=bool)
     iters = np.zeros(n, dtype=int)
@@ -160,12 +166,17 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
             Xt = np.clip(X[A[P]] + t[P, None] * d[P], lo, hi)
             step = Xt - X[A[P]]
             tiny = np.max(np.abs(step), axis=1) < xtol
-            ft, gt = evaluate(Xt)
-            ft, gt = np.asarray(ft, dtype=float), np.asarray(gt, dtype=float)
+            # the value first; the gradient only where the sufficient decrease holds
+            ft = np.asarray(evaluate(Xt, False)[0], dtype=float)
             evals += P.size
             slope0 = np.einsum("ai,ai->a", g[A[P]], step)
             armijo = np.isfinite(ft) & (ft <= f[A[P]] + _C1 * slope0)
-            wolfe = np.einsum("ai,ai->a", np.where(np.isfinite(gt), gt, 0.0), step) >= _C2 * slope0
+            gt = np.zeros_like(Xt)
+            if armijo.any():
+                fa, ga = evaluate(Xt[armijo], True)
+                ft[armijo], gt[armijo] = fa, ga
+                grads += int(armijo.sum())
+            wolfe = armijo & (np.einsum("ai,ai->a", np.where(np.isfinite(gt), gt, 0.0), step) >= _C2 * slope0)
             for k, a in enumerate(P.tolist()):
                 if armijo[k] and (wolfe[k] or tiny[k]):
                     acc[a], pend[a] = True, False
@@ -197,7 +208,7 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
                 status[b], run[b] = "step", False
             elif iters[b] >= maxiter:
                 status[b], run[b] = "maxiter", False
-    return {"X": X, "f": f, "g": g, "iterations": iters, "status": status, "evaluations": evals}
+    return {"X": X, "f": f, "g": g, "iterations": iters, "status": status, "evaluations": evals, "gradients": grads}
 
 
 def _peak_torque(arm, omega, gains: dict, spec: dict | None = None) -> float:
@@ -271,15 +282,18 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     efforts : dict, optional
         ``points``, ``substeps`` of the periodic response for the torque.
     engine : dict, optional
-        ``tol`` of |rho|max (default :data:`flexstudy.design.robustness.ENGINE_TOL`).
+        ``tol`` of |rho|max (default :data:`FASTEST_TOL`); the objective is
+        :math:`\\ln\\max(|\\rho|_{\\max}, 100\\,tol)`, flat where the engine does not resolve it.
 
     Returns
     -------
     dict
         ``gains``, ``rho_min``, ``liouville_residual``, ``error_estimate``, ``evaluations`` (points
-        evaluated, value and gradient), ``engine_calls``, ``iterations``, ``status``, ``at_bound``
+        evaluated), ``gradients`` (of them, with the gradient), ``engine_calls`` (engine solves: values,
+        tangents and their refinements), ``iterations``, ``status``, ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
-        ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``.
+        ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
+        ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note``.
     """
     from scipy.stats import qmc
 
@@ -291,23 +305,32 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     box = check_box(box, names)
     if torque_limit is not None and not (np.isfinite(torque_limit) and torque_limit > 0):
         raise ConfigError(f"fastest_decay.torque_limit: expected a number > 0 N m; got {torque_limit!r}")
-    tol = float(engine_options(engine).get("tol", 1e-7))
+    tol = float(engine_options(engine, FASTEST_TOL).get("tol", FASTEST_TOL))
+    floor = RESOLUTION * tol  # |rho|max below this is not resolved by the engine: the objective is flat there
     G = len(names)
     lo = np.log([box[n][0] for n in names])
     hi = np.log([box[n][1] for n in names])
-    count = {"calls": 0, "points": 0}
+    count = {"calls": 0, "points": 0, "gradients": 0}
 
     def sens(X):
         k = np.exp(X)
         s = rho_sensitivity(arm, omega, {n: k[:, i] for i, n in enumerate(names)}, names, tol=tol)
         count["calls"] += s.engine_calls
         count["points"] += X.shape[0]
+        count["gradients"] += X.shape[0]
         return s, k
 
-    def evaluate(X):
-        s, k = sens(X)
-        f = np.log(s.rho_max)
-        g = s.gradient * k / s.rho_max[:, None]
+    def evaluate(X, gradient=True):
+        if gradient:
+            s, k = sens(X)
+            f = np.log(np.maximum(s.rho_max, floor))
+            g = np.where((s.rho_max > floor)[:, None], s.gradient * k / s.rho_max[:, None], 0.0)
+        else:
+            k = np.exp(X)
+            r = floquet(arm, omega, {n: k[:, i] for i, n in enumerate(names)}, tol=tol)
+            count["calls"] += 1
+            count["points"] += X.shape[0]
+            f, g = np.log(np.maximum(np.asarray(r.rho_max, dtype=float), floor)), None
         if torque_limit is not None:
             for b in range(X.shape[0]):
                 if np.isfinite(f[b]) and _peak_torque(arm, omega, dict(zip(names, k[b])), efforts) > torque_limit:
@@ -322,7 +345,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     if candidates:
         r0 = floquet(arm, omega, {n: np.exp(pool[:, i]) for i, n in enumerate(names)}, tol=tol)
         count["calls"] += 1
-        f0 = np.log(r0.rho_max)
+        f0 = np.log(np.maximum(r0.rho_max, floor))
     else:
         f0 = np.zeros(pool.shape[0])
     order = list(range(len(fixed))) + [int(i) for i in np.argsort(f0[len(fixed):], kind="stable") + len(fixed)]
@@ -334,7 +357,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             pick.append(i)
     X0 = pool[pick]
     if torque_limit is not None:
-        feas = [np.isfinite(evaluate(X0[i:i + 1])[0][0]) for i in range(X0.shape[0])]
+        feas = [np.isfinite(evaluate(X0[i:i + 1], False)[0][0]) for i in range(X0.shape[0])]
         if not any(feas):
             raise ConfigError(f"fastest_decay.torque_limit: no start point meets the limit of {torque_limit} N m")
     res = bfgs_box(evaluate, X0, lo, hi, maxiter=maxiter, xtol=xtol)
@@ -354,10 +377,12 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                 "active multipliers %s; stationarity %.2e)", omega, rho_min, gains, count["points"], count["calls"],
                 res["status"][b], at_bound or "none", active, stat)
     return {"gains": gains, "rho_min": rho_min, "liouville_residual": float(s.liouville_residual[0]),
-            "error_estimate": float(s.sensitivity.value.error_estimate[0]), "evaluations": count["points"],
+            "error_estimate": float(s.sensitivity.value.error_estimate[0]), "evaluations": count["points"], "gradients": count["gradients"],
             "engine_calls": count["calls"], "iterations": int(res["iterations"][b]), "status": str(res["status"][b]),
             "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
-            "stationarity": stat, "start_rho": np.exp(res["f"]).tolist()}
+            "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
+            "note": "" if rho_min >= floor else (f"|rho|max below the engine's resolution ({floor:.0e}): rho_min and "
+                                                 "the decay rate are upper bounds")}
 
 
 def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = None, **kw) -> pd.DataFrame:
@@ -376,7 +401,7 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
     DataFrame
         case, omega (rad/s), omega_over_pi, rho_d, decay_rate_d (1/s), rho_max_designed, the gains,
         rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, on_constraint,
-        peak_torque (N m, NaN without a limit), active_multipliers, active_moduli, stationarity, status,
+        note (unresolved rho_min), peak_torque (N m, NaN without a limit), active_multipliers, active_moduli, stationarity, status,
         evaluations (points), engine_calls, liouville_residual, error_estimate.
     """
     rows = []
@@ -392,7 +417,7 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
         row.update(rho_min=res["rho_min"], decay_rate=float(decay_rate(res["rho_min"], c["omega"])))
         for n in names:
             row[f"box_{n}_low"], row[f"box_{n}_high"] = box[n]
-        row.update(at_bound=",".join(res["at_bound"]), on_constraint=bool(res["on_constraint"]),
+        row.update(at_bound=",".join(res["at_bound"]), on_constraint=bool(res["on_constraint"]), note=res["note"],
                    peak_torque=float(res["peak_torque"]), active_multipliers=len(res["active"]),
                    active_moduli=",".join(f"{abs(z):.10g}" for z in res["active"]),
                    stationarity=float(res["stationarity"]), status=res["status"],
