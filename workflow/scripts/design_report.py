@@ -37,7 +37,7 @@ for path in sm.output.figures:
                              limits[sid] if len(limits[sid]) else None, title=f"{sid}: |ρ|max on arms with uncertain parameters",
                              parameter_units=st["parameter_units"])
     else:
-        fig = fig_fastest_decay(fastest[sid], schedules.get(sid), title=f"{sid}: the fastest decay each Ω allows")
+        fig = fig_fastest_decay(fastest[sid], schedules.get(sid), title=f"{sid}: the fastest decay found in the gain box")
     save(fig, path)
     log.info("wrote %s", path)
 nulls = ("target_met_low", "target_met_high", "stable_low", "stable_high", "robust_converged")

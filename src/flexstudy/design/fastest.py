@@ -401,7 +401,7 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
     DataFrame
         case, omega (rad/s), omega_over_pi, rho_d, decay_rate_d (1/s), rho_max_designed, the gains,
         rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, on_constraint,
-        note (unresolved rho_min), peak_torque (N m, NaN without a limit), active_multipliers, active_moduli, stationarity, status,
+        note (unresolved rho_min), peak_torque (N m, with a torque limit only), active_multipliers, active_moduli, stationarity, status,
         evaluations (points), engine_calls, liouville_residual, error_estimate.
     """
     rows = []
@@ -417,8 +417,10 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
         row.update(rho_min=res["rho_min"], decay_rate=float(decay_rate(res["rho_min"], c["omega"])))
         for n in names:
             row[f"box_{n}_low"], row[f"box_{n}_high"] = box[n]
+        if kw.get("torque_limit") is not None:
+            row["peak_torque"] = float(res["peak_torque"])
         row.update(at_bound=",".join(res["at_bound"]), on_constraint=bool(res["on_constraint"]), note=res["note"],
-                   peak_torque=float(res["peak_torque"]), active_multipliers=len(res["active"]),
+                   active_multipliers=len(res["active"]),
                    active_moduli=",".join(f"{abs(z):.10g}" for z in res["active"]),
                    stationarity=float(res["stationarity"]), status=res["status"],
                    evaluations=int(res["evaluations"]), engine_calls=int(res["engine_calls"]),

@@ -11,7 +11,7 @@ not configurable figure kinds of :mod:`.registry`.
   :math:`\\Omega` where the target is not met is flagged (red cross, shaded);
 * :func:`fig_robustness`: empirical CDF of :math:`|\\rho|_{\\max}` over the sampled arms per
   case, :math:`\\rho_d` and 1 marked, and the one-parameter sweep where configured;
-* :func:`fig_fastest_decay`: :math:`\\rho_{\\min}` (the fastest decay within the gain box)
+* :func:`fig_fastest_decay`: :math:`\\rho_{\\min}` (the fastest decay found within the stated gain box)
   versus :math:`\\Omega` with the designed :math:`\\rho_d`, and the decay rates.
 """
 
@@ -227,7 +227,7 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
         ax2.set_ylabel(r"decay rate $\sigma$ (1/s)")
         ax2.set_xlabel(r"$\Omega/\pi$ (rad/s)")
         ax2.legend(fontsize=7)
-        fig.suptitle(title or "The fastest decay each Ω allows (within the Taguchi gain box)")
+        fig.suptitle(title or "The fastest decay found within the stated gain box")
     return fig
 
 
