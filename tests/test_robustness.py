@@ -229,3 +229,17 @@ def test_sampled_arm_recomputes_loaded_shapes():
         np.testing.assert_array_equal(got.modes.beta_l, want.modes.beta_l)
         np.testing.assert_array_equal(got.modes.m, want.modes.m)
         np.testing.assert_array_equal(got.modes.k_star, want.modes.k_star)
+
+
+def test_clopper_pearson_upper_bound():
+    """0 of 1000 at 95 %: 1 - 0.05^(1/1000) = 2.99e-3; for k > 0 the bound is where the binomial cdf is 5 %."""
+    from scipy.stats import binom
+
+    from flexstudy.design.robustness import clopper_pearson_upper
+
+    assert clopper_pearson_upper(0, 1000) == pytest.approx(1 - 0.05 ** (1 / 1000), rel=1e-12)
+    assert clopper_pearson_upper(0, 1000) <= 3.0e-3
+    for k, n in ((1, 1000), (7, 200), (50, 60)):
+        pu = clopper_pearson_upper(k, n)
+        assert binom.cdf(k, n, pu) == pytest.approx(0.05, rel=1e-9)
+    assert clopper_pearson_upper(5, 5) == 1.0

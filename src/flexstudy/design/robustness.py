@@ -56,6 +56,7 @@ __all__ = [
     "sweep_limits",
     "robustness_case",
     "engine_options",
+    "clopper_pearson_upper",
     "ENGINE_TOL",
 ]
 
@@ -240,6 +241,22 @@ def robustness_samples(arm, omega: float, controllers: dict, values: pd.DataFram
     return pd.concat(frames, ignore_index=True)
 
 
+def clopper_pearson_upper(failures: int, n: int, level: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper confidence bound on a probability from ``failures`` of ``n`` trials.
+
+    :math:`p_u` solves :math:`P(\\mathrm{Bin}(n, p_u) \\le k) = 1 - \\text{level}`, i.e. the
+    ``level`` quantile of :math:`\\mathrm{Beta}(k + 1, n - k)`; for :math:`k = 0`,
+    :math:`1 - (1 - \\text{level})^{1/n}` (3.0e-3 for 0 of 1000 at 95 %).
+    """
+    from scipy.stats import beta
+
+    k, n = int(failures), int(n)
+    if n < 1 or not 0 <= k <= n or not 0 < level < 1:
+        raise ConfigError(f"clopper_pearson_upper: expected 0 <= failures <= n, n >= 1, 0 < level < 1; "
+                          f"got failures={failures}, n={n}, level={level}")
+    return 1.0 if k == n else float(beta.ppf(level, k + 1, n - k))
+
+
 def robustness_summary(samples: pd.DataFrame, parameters, rho_d: float, omega: float,
                        nominal: dict | None = None) -> pd.DataFrame:
     """One row per controller: samples, p_stable, p_meets_target, rho_max quantiles and the worst sample.
@@ -256,7 +273,9 @@ def robustness_summary(samples: pd.DataFrame, parameters, rho_d: float, omega: f
     Returns
     -------
     DataFrame
-        controller, omega, rho_d, samples, p_stable, p_meets_target, rho_max_nominal, rho_max_q05,
+        controller, omega, rho_d, samples, p_stable, p_meets_target, p_unstable_upper95 and
+        p_misses_target_upper95 (one-sided 95 % Clopper-Pearson bounds, :func:`clopper_pearson_upper`),
+        rho_max_nominal, rho_max_q05,
         rho_max_q50, rho_max_q95, rho_max_worst, decay_rate_worst, worst_sample, worst_<parameter>...
     """
     rows = []
@@ -265,6 +284,8 @@ def robustness_summary(samples: pd.DataFrame, parameters, rho_d: float, omega: f
         w = int(np.argmax(rho))
         row = {"controller": label, "omega": float(omega), "rho_d": float(rho_d), "samples": int(len(d)),
                "p_stable": float(d["stable"].mean()), "p_meets_target": float(d["meets_target"].mean()),
+               "p_unstable_upper95": clopper_pearson_upper(int((~d["stable"].astype(bool)).sum()), len(d)),
+               "p_misses_target_upper95": clopper_pearson_upper(int((~d["meets_target"].astype(bool)).sum()), len(d)),
                "rho_max_nominal": float((nominal or {}).get(label, np.nan)),
                "rho_max_q05": float(np.quantile(rho, 0.05)), "rho_max_q50": float(np.quantile(rho, 0.5)),
                "rho_max_q95": float(np.quantile(rho, 0.95)), "rho_max_worst": float(rho[w]),
