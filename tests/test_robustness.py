@@ -243,3 +243,24 @@ def test_clopper_pearson_upper_bound():
         pu = clopper_pearson_upper(k, n)
         assert binom.cdf(k, n, pu) == pytest.approx(0.05, rel=1e-9)
     assert clopper_pearson_upper(5, 5) == 1.0
+
+
+def test_worst_case_by_gradient_ascent_beats_the_samples_and_a_grid(single_link_arm):
+    """Single-link 10 pi, gains (20, 6), E +-10 % and payload 0..0.2 kg: the ascent from the worst samples is
+    never below the worst sample and reaches the largest |rho|max of a 15 x 15 grid of the box (a corner)."""
+    from flexstudy.design.robustness import (rho_on_arms, robustness_samples, sample_parameters, uncertainty_box,
+                                             worst_case)
+
+    w = 10 * math.pi
+    spec = {"youngs_modulus": {"relative": 0.1}, "payload_mass": {"range": [0.0, 0.2]}}
+    vals = sample_parameters(single_link_arm, spec, 100, seed=1)
+    g = {"kp1": 20.0, "kd1": 6.0}
+    rho = robustness_samples(single_link_arm, w, {"d": g}, vals, 0.5)["rho_max"].to_numpy()
+    r = worst_case(single_link_arm, w, g, spec, vals, rho)
+    assert r["rho_max_worst"] >= rho.max()
+    box = uncertainty_box(single_link_arm, spec)
+    E, m = np.meshgrid(np.linspace(*box["youngs_modulus"], 15), np.linspace(*box["payload_mass"], 15))
+    grid = pd.DataFrame({"sample": np.arange(E.size), "youngs_modulus": E.ravel(), "payload_mass": m.ravel()})
+    gr = rho_on_arms(single_link_arm, w, grid, {"kp1": np.array([20.0]), "kd1": np.array([6.0])})["rho_max"]
+    assert r["rho_max_worst"] >= gr.max() - 1e-7
+    assert sorted(r["at_bound"]) == ["payload_mass", "youngs_modulus"]

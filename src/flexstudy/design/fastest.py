@@ -163,7 +163,9 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
             P = np.where(pend)[0]
             if P.size == 0:
                 break
-            Xt = np.clip(X[A[P]] + t[P, None] * d[P], lo, hi)
+            raw = X[A[P]] + t[P, None] * d[P]
+            Xt = np.clip(raw, lo, hi)
+            clipped = np.any(raw != Xt, axis=1)  # a bound stops the step: a longer one cannot go further
             step = Xt - X[A[P]]
             tiny = np.max(np.abs(step), axis=1) < xtol
             # the value first; the gradient only where the sufficient decrease holds
@@ -178,7 +180,7 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
                 grads += int(armijo.sum())
             wolfe = armijo & (np.einsum("ai,ai->a", np.where(np.isfinite(gt), gt, 0.0), step) >= _C2 * slope0)
             for k, a in enumerate(P.tolist()):
-                if armijo[k] and (wolfe[k] or tiny[k]):
+                if armijo[k] and (wolfe[k] or tiny[k] or clipped[k]):
                     acc[a], pend[a] = True, False
                     Xn[a], fn[a], gn[a] = Xt[k], ft[k], gt[k]
                 elif tiny[k]:

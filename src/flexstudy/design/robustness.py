@@ -57,6 +57,8 @@ __all__ = [
     "robustness_case",
     "engine_options",
     "clopper_pearson_upper",
+    "uncertainty_box",
+    "worst_case",
     "ENGINE_TOL",
 ]
 
@@ -239,6 +241,91 @@ def robustness_samples(arm, omega: float, controllers: dict, values: pd.DataFram
         df["steps"] = r["steps"][i]
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
+
+
+def uncertainty_box(arm, parameters: dict) -> dict:
+    """``{name: (low, high)}`` of a robustness block: ``range``, or nominal x [1 - r, 1 + r] (``relative``;
+    for ``distribution: normal``, nominal x [1 - 3r, 1 + 3r] cut at the parameter's lower bound)."""
+    out = {}
+    for name in sorted(parameters):
+        u = dict(parameters[name])
+        nominal = float(arm.params[name])
+        if "range" in u:
+            out[name] = tuple(float(v) for v in u["range"])
+            continue
+        r = float(u["relative"]) * (3.0 if u.get("distribution", "uniform") == "normal" else 1.0)
+        lo_b, strict = parameter_bounds(arm, name)
+        lo, hi = sorted([nominal * (1 - r), nominal * (1 + r)])
+        if lo <= lo_b:
+            lo = lo_b + (abs(nominal) * 1e-6 if strict else 0.0)
+        out[name] = (lo, hi)
+    return out
+
+
+def worst_case(arm, omega: float, gains: dict, parameters: dict, samples: pd.DataFrame, rho: np.ndarray,
+               starts: int = 3, maxiter: int = 30, tol: float = ENGINE_TOL) -> dict:
+    """The largest :math:`|\\rho|_{\\max}` over the uncertainty box, by gradient ascent from the worst samples.
+
+    BFGS (:func:`flexstudy.design.fastest.bfgs_box`) on :math:`-\\ln|\\rho|_{\\max}` in the box scaled
+    to [0, 1] per parameter, with the exact gradient w.r.t. the arm parameters
+    (:func:`flexstudy.engine.sensitivity.rho_sensitivity`), from the ``starts`` samples of largest
+    :math:`|\\rho|_{\\max}`.  The result is never below the worst sample (the ascent only accepts
+    increase, and the worst sample is kept if nothing beats it).
+
+    Parameters
+    ----------
+    gains : dict
+        One gain set ``{gain: value}``.
+    parameters : dict
+        The robustness block's ``parameters`` (their box: :func:`uncertainty_box`).
+    samples : DataFrame
+        The sampled parameter values (:func:`sample_parameters`).
+    rho : ndarray
+        :math:`|\\rho|_{\\max}` of each sample with these gains.
+
+    Returns
+    -------
+    dict
+        ``rho_max_worst`` (>= the worst sample's), ``decay_rate_worst``, ``values`` (the parameters
+        reaching it), ``at_bound`` (parameters on a bound of the box), ``worst_sample_rho``,
+        ``evaluations``, ``improved`` (above the worst sample).
+    """
+    from ..engine.sensitivity import rho_sensitivity
+    from .fastest import bfgs_box
+
+    box = uncertainty_box(arm, parameters)
+    names = sorted(box)
+    lo = np.array([box[n][0] for n in names])
+    hi = np.array([box[n][1] for n in names])
+    rho = np.asarray(rho, dtype=float)
+    order = np.argsort(-rho, kind="stable")[:max(1, int(starts))]
+    U0 = np.clip((samples[names].to_numpy(dtype=float)[order] - lo) / (hi - lo), 0.0, 1.0)
+    g1 = {k: float(v) for k, v in gains.items()}
+    count = [0]
+
+    def evaluate(U, gradient=True):
+        P = lo + U * (hi - lo)
+        s = rho_sensitivity(arm, omega, {k: np.full(U.shape[0], v) for k, v in g1.items()}, names,
+                            values={n: P[:, j] for j, n in enumerate(names)}, tol=tol)
+        count[0] += U.shape[0]
+        f = -np.log(s.rho_max)
+        g = -s.gradient * (hi - lo)[None, :] / s.rho_max[:, None]
+        return f, g
+
+    res = bfgs_box(evaluate, U0, np.zeros(len(names)), np.ones(len(names)), maxiter=maxiter, xtol=1e-6)
+    b = int(np.argmin(res["f"]))
+    best = float(np.exp(-res["f"][b]))
+    worst_sample = float(rho[order[0]])
+    if best > worst_sample:
+        u = res["X"][b]
+        vals = {n: float(lo[j] + u[j] * (hi[j] - lo[j])) for j, n in enumerate(names)}
+    else:
+        best, u = worst_sample, U0[0]
+        vals = {n: float(samples[n].iloc[order[0]]) for n in names}
+    at_bound = [n for j, n in enumerate(names) if u[j] <= 1e-9 or u[j] >= 1 - 1e-9]
+    return {"rho_max_worst": best, "decay_rate_worst": float(decay_rate(best, omega)), "values": vals,
+            "at_bound": at_bound, "worst_sample_rho": worst_sample, "evaluations": count[0] + 0,
+            "improved": bool(best > worst_sample), "box": box}
 
 
 def clopper_pearson_upper(failures: int, n: int, level: float = 0.95) -> float:

@@ -481,6 +481,12 @@ def rho_sensitivity(arm, omega: float, gains: dict, parameters, values: dict | N
         raise ConfigError(f"arm '{model.name}': `gains` must give every gain of the arm {names}; missing {missing}")
     values = {} if values is None else dict(values)
     arm_params = [p for p in parameters if p not in names]
+    bare = [p for p in arm_params + list(values) if p.split(".", 1)[-1] in getattr(model, "params", {})
+            and p in (p.split(".", 1)[-1], f"parameters.{p.split('.', 1)[-1]}")]
+    if data is None and getattr(model, "kind", "chain") != "chain" and len(bare) == len(arm_params) + len(values):
+        # a hand-written arm's own ``params`` by name: the arm with them replaced (sampled_arm)
+        data = {"model": model.kind, "parameters": dict(model.params),
+                "modes": {"shape": getattr(model.modes, "shape", "clamped_free")}}
     if (arm_params or values) and data is None:
         raise ConfigError(f"arm '{model.name}': parameters {arm_params or sorted(values)} are arm-file key paths; "
                           "pass the arm file's content (`arm` as a dict, or `arm_data`)")
