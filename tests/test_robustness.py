@@ -264,3 +264,13 @@ def test_worst_case_by_gradient_ascent_beats_the_samples_and_a_grid(single_link_
     gr = rho_on_arms(single_link_arm, w, grid, {"kp1": np.array([20.0]), "kd1": np.array([6.0])})["rho_max"]
     assert r["rho_max_worst"] >= gr.max() - 1e-7
     assert sorted(r["at_bound"]) == ["payload_mass", "youngs_modulus"]
+
+
+def test_robustness_case_marks_the_worst_case(single_link_arm):
+    spec = {"samples": 20, "seed": 1, "parameters": {"payload_mass": {"range": [0.05, 0.15]}}, "robust": False,
+            "design_samples": 4, "worst_case_starts": 2}
+    out = robustness_case(single_link_arm, OMEGA, 0.4, spec, GAINS)
+    s = out["summary"].set_index("controller")
+    assert s.loc["designed", "rho_max_worst_case"] >= s.loc["designed", "rho_max_worst"]
+    assert 0.05 <= s.loc["designed", "worst_case_payload_mass"] <= 0.15
+    assert 0 <= s.loc["designed", "p_unstable_upper95"] <= 1

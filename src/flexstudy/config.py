@@ -98,6 +98,7 @@ def resolve_robustness(study: dict, case_id: str) -> dict | None:
         "parameters": params,
         "robust": bool(spec.get("robust", False)),
         "design_samples": int(spec.get("design_samples", 32)),
+        "worst_case_starts": int(spec.get("worst_case_starts", 0)),
         "sweep": dict(spec["sweep"]) if "sweep" in spec else None,
     }
 

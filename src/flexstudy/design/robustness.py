@@ -489,7 +489,9 @@ def robustness_case(arm, omega: float, rho_d: float, spec: dict, designed: dict,
     ----------
     spec : dict
         Resolved robustness settings (:func:`flexstudy.config.resolve_robustness`): samples, seed,
-        parameters, robust, design_samples, sweep.
+        parameters, robust, design_samples, sweep, worst_case_starts (> 0: the summary also carries
+        rho_max_worst_case, decay_rate_worst_case, worst_case_at_bound and worst_case_<parameter>
+        from :func:`worst_case`).
     designed : dict
         The case's designed gains.
     paper : dict, optional
@@ -519,6 +521,22 @@ def robustness_case(arm, omega: float, rho_d: float, spec: dict, designed: dict,
     summary = robustness_summary(samples, names, rho_d, omega, nominal=dict(zip(controllers, nom)))
     for g in arm.gain_names:
         summary[g] = [float(controllers[c][g]) for c in summary["controller"]]
+    if spec.get("worst_case_starts", 0):
+        for col in ("rho_max_worst_case", "decay_rate_worst_case", "worst_case_at_bound"):
+            summary[col] = None
+        for i, c in enumerate(summary["controller"]):
+            rho_c = samples.loc[samples["controller"] == c, "rho_max"].to_numpy()
+            wc = worst_case(arm, omega, controllers[c], spec["parameters"], values, rho_c,
+                            starts=int(spec["worst_case_starts"]))
+            summary.loc[i, "rho_max_worst_case"] = wc["rho_max_worst"]
+            summary.loc[i, "decay_rate_worst_case"] = wc["decay_rate_worst"]
+            summary.loc[i, "worst_case_at_bound"] = ",".join(wc["at_bound"])
+            for n, v in wc["values"].items():
+                summary.loc[i, f"worst_case_{n}"] = v
+            logger.info("%s: worst case over the box |rho|max = %.10g at %s (worst sample %.10g; %d points)", c,
+                        wc["rho_max_worst"], wc["values"], wc["worst_sample_rho"], wc["evaluations"])
+        summary["rho_max_worst_case"] = summary["rho_max_worst_case"].astype(float)
+        summary["decay_rate_worst_case"] = summary["decay_rate_worst_case"].astype(float)
     if robust is not None:
         summary["robust_converged"] = [bool(robust["converged"]) if c == "robust" else None for c in summary["controller"]]
     for _, r in summary.iterrows():
