@@ -37,8 +37,12 @@ studies:
         density: {relative: 0.05}         # rho +-5 %
         payload_mass: {range: [0.0, 0.2]} # m_E 0..0.2 kg (nominal 0.1)
         drag: {relative: 0.5}             # alpha +-50 %
-    # smallest |rho|max reachable within the gain box the Taguchi design explores, per case
-    fastest_decay: {candidates: 64, starts: 3, maxiter: 60, xtol: 1.0e-2}
+    # smallest |rho|max reachable within a stated gain box, per case (BFGS with exact gradients)
+    fastest_decay:
+      box: {kp1: [0.5, 1000.0], kd1: [0.1, 100.0]}   # N m/rad, N m s/rad
+      candidates: 16
+      starts: 2
+      maxiter: 30
     # The closed loop's own periodic orbit of every case (docs/orbits.md; `orbits: {enabled: false}` skips it):
     # results/single_link/orbits/<case>.parquet, results/tables/orbits.*.  Continuations of the orbit in
     # Omega with their folds, period doublings and Neimark-Sacker points: the low-damping gains of the
@@ -103,9 +107,13 @@ studies:
         payload_mass: {range: [0.0, 0.01]} # m_E 0..10 g (the flexible link itself weighs 47 g)
         drag_1: {relative: 0.5}            # alpha1 +-50 %
         drag_2: {relative: 0.5}            # alpha2 +-50 %
-    # start points: the designed and the paper's gains only (no Sobol candidates: a T-R monodromy at
-    # the stiff corners of the box costs ~10x one near the designs)
-    fastest_decay: {candidates: 0, starts: 2, maxiter: 30, xtol: 2.0e-2}
+    # start point: the designed gains only, few iterations (no Sobol candidates: a T-R monodromy at
+    # the stiff corners of the box costs ~10x one near the designs, and each gradient ~20x a value)
+    fastest_decay:
+      box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
+      candidates: 0
+      starts: 1
+      maxiter: 5
     # the orbit of every case, and its continuation in Omega from the designed 1pi gains (docs/orbits.md)
     continuations:
       designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.1, ds_max: 0.5, max_points: 60}

@@ -229,3 +229,48 @@ def test_sampled_arm_recomputes_loaded_shapes():
         np.testing.assert_array_equal(got.modes.beta_l, want.modes.beta_l)
         np.testing.assert_array_equal(got.modes.m, want.modes.m)
         np.testing.assert_array_equal(got.modes.k_star, want.modes.k_star)
+
+
+def test_clopper_pearson_upper_bound():
+    """0 of 1000 at 95 %: 1 - 0.05^(1/1000) = 2.99e-3; for k > 0 the bound is where the binomial cdf is 5 %."""
+    from scipy.stats import binom
+
+    from flexstudy.design.robustness import clopper_pearson_upper
+
+    assert clopper_pearson_upper(0, 1000) == pytest.approx(1 - 0.05 ** (1 / 1000), rel=1e-12)
+    assert clopper_pearson_upper(0, 1000) <= 3.0e-3
+    for k, n in ((1, 1000), (7, 200), (50, 60)):
+        pu = clopper_pearson_upper(k, n)
+        assert binom.cdf(k, n, pu) == pytest.approx(0.05, rel=1e-9)
+    assert clopper_pearson_upper(5, 5) == 1.0
+
+
+def test_worst_case_by_gradient_ascent_beats_the_samples_and_a_grid(single_link_arm):
+    """Single-link 10 pi, gains (20, 6), E +-10 % and payload 0..0.2 kg: the ascent from the worst samples is
+    never below the worst sample and reaches the largest |rho|max of a 15 x 15 grid of the box (a corner)."""
+    from flexstudy.design.robustness import (rho_on_arms, robustness_samples, sample_parameters, uncertainty_box,
+                                             worst_case)
+
+    w = 10 * math.pi
+    spec = {"youngs_modulus": {"relative": 0.1}, "payload_mass": {"range": [0.0, 0.2]}}
+    vals = sample_parameters(single_link_arm, spec, 100, seed=1)
+    g = {"kp1": 20.0, "kd1": 6.0}
+    rho = robustness_samples(single_link_arm, w, {"d": g}, vals, 0.5)["rho_max"].to_numpy()
+    r = worst_case(single_link_arm, w, g, spec, vals, rho)
+    assert r["rho_max_worst"] >= rho.max()
+    box = uncertainty_box(single_link_arm, spec)
+    E, m = np.meshgrid(np.linspace(*box["youngs_modulus"], 15), np.linspace(*box["payload_mass"], 15))
+    grid = pd.DataFrame({"sample": np.arange(E.size), "youngs_modulus": E.ravel(), "payload_mass": m.ravel()})
+    gr = rho_on_arms(single_link_arm, w, grid, {"kp1": np.array([20.0]), "kd1": np.array([6.0])})["rho_max"]
+    assert r["rho_max_worst"] >= gr.max() - 1e-7
+    assert sorted(r["at_bound"]) == ["payload_mass", "youngs_modulus"]
+
+
+def test_robustness_case_marks_the_worst_case(single_link_arm):
+    spec = {"samples": 20, "seed": 1, "parameters": {"payload_mass": {"range": [0.05, 0.15]}}, "robust": False,
+            "design_samples": 4, "worst_case_starts": 2}
+    out = robustness_case(single_link_arm, OMEGA, 0.4, spec, GAINS)
+    s = out["summary"].set_index("controller")
+    assert s.loc["designed", "rho_max_worst_case"] >= s.loc["designed", "rho_max_worst"]
+    assert 0.05 <= s.loc["designed", "worst_case_payload_mass"] <= 0.15
+    assert 0 <= s.loc["designed", "p_unstable_upper95"] <= 1

@@ -99,6 +99,7 @@ def resolve_robustness(study: dict, case_id: str) -> dict | None:
         "parameters": params,
         "robust": bool(spec.get("robust", False)),
         "design_samples": int(spec.get("design_samples", 32)),
+        "worst_case_starts": int(spec.get("worst_case_starts", 0)),
         "sweep": dict(spec["sweep"]) if "sweep" in spec else None,
     }
 
@@ -275,6 +276,10 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
                     f"got {len(tr['x0'])}"
                 )
         _check_continuations(arm, study, source, where)
+        if "fastest_decay" in study:  # every gain in the box, 0 < low < high (the schema checks the types)
+            from .design.fastest import check_box
+
+            check_box(study["fastest_decay"]["box"], arm.gain_names, where=f"{source}: {where}.fastest_decay.box")
         if "schedule" in study:
             lo, hi = study["schedule"]["omega_over_pi"]
             if not lo < hi:

@@ -56,6 +56,9 @@ __all__ = [
     "sweep_limits",
     "robustness_case",
     "engine_options",
+    "clopper_pearson_upper",
+    "uncertainty_box",
+    "worst_case",
     "ENGINE_TOL",
 ]
 
@@ -240,6 +243,107 @@ def robustness_samples(arm, omega: float, controllers: dict, values: pd.DataFram
     return pd.concat(frames, ignore_index=True)
 
 
+def uncertainty_box(arm, parameters: dict) -> dict:
+    """``{name: (low, high)}`` of a robustness block: ``range``, or nominal x [1 - r, 1 + r] (``relative``;
+    for ``distribution: normal``, nominal x [1 - 3r, 1 + 3r] cut at the parameter's lower bound)."""
+    out = {}
+    for name in sorted(parameters):
+        u = dict(parameters[name])
+        nominal = float(arm.params[name])
+        if "range" in u:
+            out[name] = tuple(float(v) for v in u["range"])
+            continue
+        r = float(u["relative"]) * (3.0 if u.get("distribution", "uniform") == "normal" else 1.0)
+        lo_b, strict = parameter_bounds(arm, name)
+        lo, hi = sorted([nominal * (1 - r), nominal * (1 + r)])
+        if lo <= lo_b:
+            lo = lo_b + (abs(nominal) * 1e-6 if strict else 0.0)
+        out[name] = (lo, hi)
+    return out
+
+
+def worst_case(arm, omega: float, gains: dict, parameters: dict, samples: pd.DataFrame, rho: np.ndarray,
+               starts: int = 3, maxiter: int = 30, tol: float = ENGINE_TOL) -> dict:
+    """The largest :math:`|\\rho|_{\\max}` over the uncertainty box, by gradient ascent from the worst samples.
+
+    BFGS (:func:`flexstudy.design.fastest.bfgs_box`) on :math:`-\\ln|\\rho|_{\\max}` in the box scaled
+    to [0, 1] per parameter, with the exact gradient w.r.t. the arm parameters
+    (:func:`flexstudy.engine.sensitivity.rho_sensitivity`), from the ``starts`` samples of largest
+    :math:`|\\rho|_{\\max}`.  The result is never below the worst sample (the ascent only accepts
+    increase, and the worst sample is kept if nothing beats it).
+
+    Parameters
+    ----------
+    gains : dict
+        One gain set ``{gain: value}``.
+    parameters : dict
+        The robustness block's ``parameters`` (their box: :func:`uncertainty_box`).
+    samples : DataFrame
+        The sampled parameter values (:func:`sample_parameters`).
+    rho : ndarray
+        :math:`|\\rho|_{\\max}` of each sample with these gains.
+
+    Returns
+    -------
+    dict
+        ``rho_max_worst`` (>= the worst sample's), ``decay_rate_worst``, ``values`` (the parameters
+        reaching it), ``at_bound`` (parameters on a bound of the box), ``worst_sample_rho``,
+        ``evaluations``, ``improved`` (above the worst sample).
+    """
+    from ..engine.sensitivity import rho_sensitivity
+    from .fastest import bfgs_box
+
+    box = uncertainty_box(arm, parameters)
+    names = sorted(box)
+    lo = np.array([box[n][0] for n in names])
+    hi = np.array([box[n][1] for n in names])
+    rho = np.asarray(rho, dtype=float)
+    order = np.argsort(-rho, kind="stable")[:max(1, int(starts))]
+    U0 = np.clip((samples[names].to_numpy(dtype=float)[order] - lo) / (hi - lo), 0.0, 1.0)
+    g1 = {k: float(v) for k, v in gains.items()}
+    count = [0]
+
+    def evaluate(U, gradient=True):
+        P = lo + U * (hi - lo)
+        s = rho_sensitivity(arm, omega, {k: np.full(U.shape[0], v) for k, v in g1.items()}, names,
+                            values={n: P[:, j] for j, n in enumerate(names)}, tol=tol)
+        count[0] += U.shape[0]
+        f = -np.log(s.rho_max)
+        g = -s.gradient * (hi - lo)[None, :] / s.rho_max[:, None]
+        return f, g
+
+    res = bfgs_box(evaluate, U0, np.zeros(len(names)), np.ones(len(names)), maxiter=maxiter, xtol=1e-6)
+    b = int(np.argmin(res["f"]))
+    best = float(np.exp(-res["f"][b]))
+    worst_sample = float(rho[order[0]])
+    if best > worst_sample:
+        u = res["X"][b]
+        vals = {n: float(lo[j] + u[j] * (hi[j] - lo[j])) for j, n in enumerate(names)}
+    else:
+        best, u = worst_sample, U0[0]
+        vals = {n: float(samples[n].iloc[order[0]]) for n in names}
+    at_bound = [n for j, n in enumerate(names) if u[j] <= 1e-9 or u[j] >= 1 - 1e-9]
+    return {"rho_max_worst": best, "decay_rate_worst": float(decay_rate(best, omega)), "values": vals,
+            "at_bound": at_bound, "worst_sample_rho": worst_sample, "evaluations": count[0] + 0,
+            "improved": bool(best > worst_sample), "box": box}
+
+
+def clopper_pearson_upper(failures: int, n: int, level: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper confidence bound on a probability from ``failures`` of ``n`` trials.
+
+    :math:`p_u` solves :math:`P(\\mathrm{Bin}(n, p_u) \\le k) = 1 - \\text{level}`, i.e. the
+    ``level`` quantile of :math:`\\mathrm{Beta}(k + 1, n - k)`; for :math:`k = 0`,
+    :math:`1 - (1 - \\text{level})^{1/n}` (3.0e-3 for 0 of 1000 at 95 %).
+    """
+    from scipy.stats import beta
+
+    k, n = int(failures), int(n)
+    if n < 1 or not 0 <= k <= n or not 0 < level < 1:
+        raise ConfigError(f"clopper_pearson_upper: expected 0 <= failures <= n, n >= 1, 0 < level < 1; "
+                          f"got failures={failures}, n={n}, level={level}")
+    return 1.0 if k == n else float(beta.ppf(level, k + 1, n - k))
+
+
 def robustness_summary(samples: pd.DataFrame, parameters, rho_d: float, omega: float,
                        nominal: dict | None = None) -> pd.DataFrame:
     """One row per controller: samples, p_stable, p_meets_target, rho_max quantiles and the worst sample.
@@ -256,7 +360,9 @@ def robustness_summary(samples: pd.DataFrame, parameters, rho_d: float, omega: f
     Returns
     -------
     DataFrame
-        controller, omega, rho_d, samples, p_stable, p_meets_target, rho_max_nominal, rho_max_q05,
+        controller, omega, rho_d, samples, p_stable, p_meets_target, p_unstable_upper95 and
+        p_misses_target_upper95 (one-sided 95 % Clopper-Pearson bounds, :func:`clopper_pearson_upper`),
+        rho_max_nominal, rho_max_q05,
         rho_max_q50, rho_max_q95, rho_max_worst, decay_rate_worst, worst_sample, worst_<parameter>...
     """
     rows = []
@@ -265,6 +371,8 @@ def robustness_summary(samples: pd.DataFrame, parameters, rho_d: float, omega: f
         w = int(np.argmax(rho))
         row = {"controller": label, "omega": float(omega), "rho_d": float(rho_d), "samples": int(len(d)),
                "p_stable": float(d["stable"].mean()), "p_meets_target": float(d["meets_target"].mean()),
+               "p_unstable_upper95": clopper_pearson_upper(int((~d["stable"].astype(bool)).sum()), len(d)),
+               "p_misses_target_upper95": clopper_pearson_upper(int((~d["meets_target"].astype(bool)).sum()), len(d)),
                "rho_max_nominal": float((nominal or {}).get(label, np.nan)),
                "rho_max_q05": float(np.quantile(rho, 0.05)), "rho_max_q50": float(np.quantile(rho, 0.5)),
                "rho_max_q95": float(np.quantile(rho, 0.95)), "rho_max_worst": float(rho[w]),
@@ -381,7 +489,9 @@ def robustness_case(arm, omega: float, rho_d: float, spec: dict, designed: dict,
     ----------
     spec : dict
         Resolved robustness settings (:func:`flexstudy.config.resolve_robustness`): samples, seed,
-        parameters, robust, design_samples, sweep.
+        parameters, robust, design_samples, sweep, worst_case_starts (> 0: the summary also carries
+        rho_max_worst_case, decay_rate_worst_case, worst_case_at_bound and worst_case_<parameter>
+        from :func:`worst_case`).
     designed : dict
         The case's designed gains.
     paper : dict, optional
@@ -411,6 +521,22 @@ def robustness_case(arm, omega: float, rho_d: float, spec: dict, designed: dict,
     summary = robustness_summary(samples, names, rho_d, omega, nominal=dict(zip(controllers, nom)))
     for g in arm.gain_names:
         summary[g] = [float(controllers[c][g]) for c in summary["controller"]]
+    if spec.get("worst_case_starts", 0):
+        for col in ("rho_max_worst_case", "decay_rate_worst_case", "worst_case_at_bound"):
+            summary[col] = None
+        for i, c in enumerate(summary["controller"]):
+            rho_c = samples.loc[samples["controller"] == c, "rho_max"].to_numpy()
+            wc = worst_case(arm, omega, controllers[c], spec["parameters"], values, rho_c,
+                            starts=int(spec["worst_case_starts"]))
+            summary.loc[i, "rho_max_worst_case"] = wc["rho_max_worst"]
+            summary.loc[i, "decay_rate_worst_case"] = wc["decay_rate_worst"]
+            summary.loc[i, "worst_case_at_bound"] = ",".join(wc["at_bound"])
+            for n, v in wc["values"].items():
+                summary.loc[i, f"worst_case_{n}"] = v
+            logger.info("%s: worst case over the box |rho|max = %.10g at %s (worst sample %.10g; %d points)", c,
+                        wc["rho_max_worst"], wc["values"], wc["worst_sample_rho"], wc["evaluations"])
+        summary["rho_max_worst_case"] = summary["rho_max_worst_case"].astype(float)
+        summary["decay_rate_worst_case"] = summary["decay_rate_worst_case"].astype(float)
     if robust is not None:
         summary["robust_converged"] = [bool(robust["converged"]) if c == "robust" else None for c in summary["controller"]]
     for _, r in summary.iterrows():
