@@ -34,7 +34,7 @@ def main() -> None:
     from flexstudy.models.arms import arm_from_dict, read_yaml
     from flexstudy.response.inverse import inverse_dynamics
     from flexstudy.response.periodic import periodic_response
-    from flexstudy.sweeps.compute import nearest_design
+    from flexstudy.design.nearest import nearest_design
     from flexstudy.validity import stiffness_history, validity_of_response
 
     omega = math.pi * args.omega_over_pi

@@ -139,8 +139,8 @@ studies:
         rho_d: 0.4
         robustness: {sweep: {parameter: payload_mass, range: [0.0, 0.05], points: 41}}
       2pi: {omega_over_pi: 2, rho_d: 0.4}
-      4pi: {omega_over_pi: 4, rho_d: 0.5, refine: {method: nelder_mead}}
-      8pi: {omega_over_pi: 8, rho_d: 0.75, refine: {method: nelder_mead}}
+      4pi: {omega_over_pi: 4, rho_d: 0.5, refine: {method: newton}}
+      8pi: {omega_over_pi: 8, rho_d: 0.75, refine: {method: newton}}
       9pi: {omega_over_pi: 9, rho_d: 0.9}
     tables:
       tr_modal_constants: {kind: modal_constants, caption: "Modal constants, eq. (10)"}
@@ -164,4 +164,4 @@ studies:
       fig13_tr_forces_1pi: {kind: torque, cases: [1pi], caption: "T-R Fig. 13: F and tau, flexible vs rigid, Omega = pi"}
       fig14_tr_forces_2pi: {kind: torque, cases: [2pi], caption: "T-R Fig. 14: F and tau, flexible vs rigid, Omega = 2 pi"}
       fig15_tr_forces_4pi: {kind: torque, cases: [4pi], caption: "T-R Fig. 15: F and tau, flexible vs rigid, Omega = 4 pi"}
-      tr_taguchi_convergence: {kind: convergence, cases: [1pi, 2pi, 4pi, 8pi, 9pi], caption: "T-R: convergence of the iterated Taguchi design (4pi, 8pi stall; refined by Nelder-Mead)"}
+      tr_taguchi_convergence: {kind: convergence, cases: [1pi, 2pi, 4pi, 8pi, 9pi], caption: "T-R: convergence of the iterated Taguchi design (4pi, 8pi stall; refined by Newton steps with the exact gradient)"}

@@ -12,6 +12,7 @@ from flexstudy.config import resolve_schedule, resolve_study
 from flexstudy.errors import ConfigError
 from flexstudy.engine.linsys import closed_loop
 from flexstudy.design.schedule import correct_gains, gain_schedule, seed_from_cases
+from flexstudy.design.nearest import ln_gradient
 from flexstudy.engine.stability import floquet
 from flexstudy.design.study import design_gains
 from flexstudy.design.targets import decay_rate, resolve_target, rho_from_decay_rate
@@ -53,9 +54,16 @@ def test_schedule_point_equals_an_independent_design_at_that_omega(single_link_a
     ev = lambda w: (lambda g: floquet(single_link_arm, w, g))  # noqa: E731
     j = 6
     nb = {k: schedule.iloc[j - 1][k] for k in single_link_arm.gain_names}
-    again = correct_gains(ev(schedule.iloc[j]["omega"]), nb, 0.4)
+    w = schedule.iloc[j]["omega"]
+    again = correct_gains(ev(w), nb, 0.4, gradient=ln_gradient(single_link_arm, w))
     for k in single_link_arm.gain_names:
         assert again["gains"][k] == schedule.iloc[j][k]
+    # the same correction with forward differences of the value (no exact gradient) lands on the same
+    # point of the target to the differences' accuracy, in more gain sets
+    fd = correct_gains(ev(w), nb, 0.4)
+    for k in single_link_arm.gain_names:
+        assert fd["gains"][k] == pytest.approx(again["gains"][k], rel=1e-4)
+    assert again["evaluations"] < fd["evaluations"]
     # a schedule of its own, seeded by the plain Taguchi design at its first Omega, starts with that design
     w0 = 3 * math.pi
     own = gain_schedule(single_link_arm, [w0, 3.1 * math.pi], 0.3, LEVELS, iterations=60)

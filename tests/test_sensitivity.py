@@ -148,7 +148,13 @@ def test_a_parameter_that_is_not_numeric_is_rejected(single_link_data, bad):
 
 
 def test_arm_parameters_need_the_arm_file(single_link_arm):
+    # a key path that is not one of the model's own ``params`` needs the arm file's content
     with pytest.raises(ConfigError, match="arm file's content"):
-        rho_sensitivity(single_link_arm, np.pi, {"kp1": [20.0], "kd1": [6.0]}, ["length"])
+        rho_sensitivity(single_link_arm, np.pi, {"kp1": [20.0], "kd1": [6.0]}, ["modes.count"])
+    # the model's own parameters by name do not: the gradient equals the one from the file
+    data = read_yaml(ARMS_DIR / "single_link.yaml")
+    a = rho_sensitivity(single_link_arm, np.pi, {"kp1": [20.0], "kd1": [6.0]}, ["length"])
+    b = rho_sensitivity(data, np.pi, {"kp1": [20.0], "kd1": [6.0]}, ["length"])
+    assert a.gradient[0, 0] == pytest.approx(b.gradient[0, 0], rel=1e-9)
     s = rho_sensitivity(single_link_arm, np.pi, {"kp1": [20.0], "kd1": [6.0]}, ["kp1", "kd1"])
     assert s.gradient.shape == (1, 2) and s.converged.all()

@@ -66,6 +66,33 @@ def _digests(workdir):
             for p in sorted(res.rglob("*.parquet"))}
 
 
+def _content_digests(workdir):
+    """Digests of every table's data and metadata except the run's ``config_sha256`` (of two runs with
+    different configuration files that share the studies compared) and the manifest (digests of those)."""
+    import json
+
+    import pyarrow as pa
+
+    res = Path(workdir) / "results"
+    out = {}
+    for p in sorted(res.rglob("*.parquet")):
+        if p.name == "manifest.parquet":
+            continue
+        t = pq.read_table(p)
+        meta = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()}
+        if "flexstudy.provenance" in meta:
+            prov = json.loads(meta["flexstudy.provenance"])
+            prov.pop("config_sha256", None)
+            meta["flexstudy.provenance"] = json.dumps(prov, sort_keys=True)
+        sink = pa.BufferOutputStream()
+        with pa.ipc.new_stream(sink, t.schema.remove_metadata()) as w:
+            w.write_table(t.replace_schema_metadata(None))
+        h = hashlib.sha256(sink.getvalue().to_pybytes())
+        h.update(json.dumps(meta, sort_keys=True).encode())
+        out[str(p.relative_to(res))] = h.hexdigest()
+    return out
+
+
 @pytest.fixture(scope="module")
 def smoke_cache(tmp_path_factory):
     """The cache folder of the smoke runs: empty when the first one (``smoke_run``) starts."""
@@ -333,9 +360,10 @@ def test_interrupted_run_resumes_with_the_readme_commands(smoke_run, smoke_cache
     if sig == signal.SIGKILL:
         _run(tmp_path, "--unlock", configfile=SMOKE_SINGLE, cache=smoke_cache)
     _run(tmp_path, "-j2", configfile=SMOKE_SINGLE, cache=smoke_cache)
-    # verification.parquet aggregates every study of the config, so it differs for the single-link subset
-    ours = {k: v for k, v in _digests(tmp_path).items() if k != "tables/verification.parquet"}
-    ref = _digests(smoke_run)
+    # verification.parquet aggregates every study of the config, so it differs for the single-link subset;
+    # the provenance names the configuration file's digest, which differs too
+    ours = {k: v for k, v in _content_digests(tmp_path).items() if k != "tables/verification.parquet"}
+    ref = _content_digests(smoke_run)
     assert ours and all(ref[k] == v for k, v in ours.items()), sorted(k for k, v in ours.items() if ref.get(k) != v)
     assert "Nothing to be done" in _run(tmp_path, "-j2", configfile=SMOKE_SINGLE, cache=smoke_cache)
     after = {p.relative_to(work) for p in (work / "results").rglob("*.parquet")}

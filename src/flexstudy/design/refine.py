@@ -6,8 +6,11 @@ result is always kept beside the refined one:
 * ``restart``: rerun the iterated L9 design with levels restarted around the
   stalled gains, (1 - s, 1, 1 + s) times each gain, with ``s`` the configured
   spread (0.5 by default), up to ``restarts`` times;
+* ``newton``: minimum-norm Newton steps in :math:`\\ln k` with the exact gradient of
+  :math:`|\\rho|_{\\max}` (:func:`flexstudy.design.nearest.correct_gains`), from the stalled gains: to first
+  order the gains on the target nearest to the stalled ones, in a few engine calls;
 * ``nelder_mead``: minimize :math:`(|\\rho|_{\\max}(k) - \\rho_d)^2` over the
-  logarithms of the gains with scipy's Nelder-Mead, from the stalled gains.
+  logarithms of the gains with scipy's Nelder-Mead, from the stalled gains (derivative-free).
 
 A refinement never fails quietly: the result says whether the optimizer (or the
 restarted design) succeeded (``refine_success``, ``message``), and which starting
@@ -34,7 +37,8 @@ GAIN_FLOOR = 1e-12
 
 
 def refine_gains(evaluate, gains: dict, rho_d: float, method: str, tol: float = 1e-6, iterations: int = 60,
-                 restarts: int = 3, spread: float = 0.5, maxiter: int = 2000, logger=None) -> dict:
+                 restarts: int = 3, spread: float = 0.5, maxiter: int = 2000, logger=None, gradient=None,
+                 max_newton: int = 20) -> dict:
     """Refine stalled gains towards :math:`|\\rho|_{\\max} = \\rho_d`.
 
     Parameters
@@ -44,13 +48,17 @@ def refine_gains(evaluate, gains: dict, rho_d: float, method: str, tol: float = 
     gains : dict
         Starting gains ``{name: float}`` (the Taguchi result).
     rho_d : float
-    method : {"restart", "nelder_mead"}
+    method : {"newton", "restart", "nelder_mead"}
     tol : float
         Convergence tolerance on :math:`|\\rho|_{\\max} - \\rho_d`.
     iterations, restarts, spread
         Settings of ``restart``.
     maxiter
         Function evaluations allowed to ``nelder_mead``.
+    gradient : callable
+        ``newton`` only: the exact gradient (:func:`flexstudy.design.nearest.ln_gradient` of the arm and Omega).
+    max_newton
+        Newton steps allowed to ``newton``.
 
     Returns
     -------
@@ -86,6 +94,31 @@ def refine_gains(evaluate, gains: dict, rho_d: float, method: str, tol: float = 
         return {"gains": cur, "rho_max": res.rho_max, "liouville_residual": res.liouville_residual,
                 "converged": res.converged, "method": method, "evaluations": 9 * iterations * (k + 1),
                 "refine_success": ok, "message": msg, "start_clamped": []}
+    if method == "newton":
+        from .nearest import correct_gains
+
+        if gradient is None:
+            raise ConfigError("refinement `newton` needs the exact gradient of |rho|max (`gradient`)")
+        start = {g: float(v) for g, v in gains.items()}
+        clamped = [g for g, v in start.items() if not v > 0]
+        if clamped:
+            log.warning("newton: starting gains %s are <= 0 and cannot be refined in logarithms; they start from %g",
+                        clamped, GAIN_FLOOR)
+            start = {g: (v if v > 0 else GAIN_FLOOR) for g, v in start.items()}
+        r = correct_gains(evaluate, start, rho_d, tol=tol, max_newton=int(max_newton), gradient=gradient)
+        ok = bool(r["converged"])
+        msg = (f"{r['iterations']} Newton steps with the exact gradient: |rho|max within {tol:g} of rho_d" if ok else
+               f"{r['iterations']} Newton steps did not reach |rho|max within {tol:g} of rho_d = {rho_d:g} "
+               f"(|rho|max = {r['rho_max']:.10g})")
+        if clamped:
+            msg += f"; starting gains {clamped} <= 0 replaced by {GAIN_FLOOR:g}"
+        log.info("newton: %d steps, %d gain sets, |rho|max = %.10f, gains %s", r["iterations"], r["evaluations"],
+                 r["rho_max"], r["gains"])
+        if not ok:
+            log.warning("refinement (newton) failed: %s", msg)
+        return {"gains": r["gains"], "rho_max": r["rho_max"], "liouville_residual": r["liouville_residual"],
+                "converged": ok, "method": method, "evaluations": r["evaluations"], "refine_success": ok,
+                "message": msg, "start_clamped": clamped}
     if method == "nelder_mead":
         from scipy.optimize import minimize
 
@@ -120,4 +153,4 @@ def refine_gains(evaluate, gains: dict, rho_d: float, method: str, tol: float = 
         return {"gains": best, "rho_max": rho, "liouville_residual": float(np.asarray(r.liouville_residual)[0]),
                 "converged": converged, "method": method, "evaluations": count[0],
                 "refine_success": ok, "message": msg, "start_clamped": clamped}
-    raise ConfigError(f"refinement `method` must be 'restart' or 'nelder_mead'; got {method!r}")
+    raise ConfigError(f"refinement `method` must be 'newton', 'restart' or 'nelder_mead'; got {method!r}")

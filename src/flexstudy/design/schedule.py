@@ -20,8 +20,8 @@ every :math:`\\Omega` and change smoothly with it, so they can be interpolated.
        x \\leftarrow x - \\frac{f(x)}{\\|\\nabla f(x)\\|^2}\\,\\nabla f(x),
 
    the smallest change of :math:`\\ln k` that zeroes the linearized :math:`f`
-   (forward differences in one batched engine call; halved while :math:`|f|` does
-   not decrease).  To first order this is the point of the level set nearest to
+   (the exact gradient of :math:`|\\rho|_{\\max}`, :func:`flexstudy.design.nearest.ln_gradient`; halved
+   while :math:`|f|` does not decrease).  To first order this is the point of the level set nearest to
    the neighbour in relative gain change, so the selection is deterministic,
    dimensionless (no gain dominates because of its unit) and smooth in
    :math:`\\Omega` wherever :math:`|\\rho|_{\\max}` is differentiable.
@@ -44,6 +44,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .nearest import correct_gains, ln_gradient, nearest_design
 from .refine import refine_gains
 from ..engine.stability import floquet
 from .taguchi import run_taguchi
@@ -53,87 +54,17 @@ __all__ = ["correct_gains", "gain_schedule", "rule_schedule", "seed_from_cases"]
 
 log = logging.getLogger(__name__)
 
-#: relative step of the forward differences in ln k
-_FD_STEP = 1e-6
-
 #: the fallback's Taguchi iterations are not logged line by line
 _QUIET = logging.getLogger("flexstudy.design.schedule.fallback")
 _QUIET.setLevel(logging.WARNING)
 
 
-def _batch(names, X):
-    return {g: np.exp(X[:, i]) for i, g in enumerate(names)}
-
-
-def correct_gains(evaluate, gains: dict, rho_d: float, tol: float = 1e-6, max_newton: int = 12) -> dict:
-    """Correct ``gains`` onto :math:`|\\rho|_{\\max} = \\rho_d` by minimum-norm Newton steps in :math:`\\ln k`.
-
-    Parameters
-    ----------
-    evaluate : callable
-        ``evaluate(gains)``, ``gains`` a dict of arrays (B,), returns an object with arrays
-        ``rho_max`` and ``liouville_residual`` (e.g. :func:`flexstudy.engine.stability.floquet` bound to
-        an arm and :math:`\\Omega`).
-    gains : dict
-        Start ``{name: float}`` (all > 0), e.g. the neighbour's gains.
-    rho_d : float
-        Target in (0, 1).
-    tol : float
-        Convergence: :math:`|\\,|\\rho|_{\\max} - \\rho_d| \\le` ``tol``.
-    max_newton : int
-        Newton steps allowed.
-
-    Returns
-    -------
-    dict
-        ``gains``, ``rho_max``, ``liouville_residual``, ``converged``, ``iterations`` (Newton steps
-        taken), ``evaluations`` (gain sets evaluated).
-    """
-    names = list(gains)
-    g = len(names)
-    x = np.log(np.maximum(np.array([float(gains[n]) for n in names]), 1e-300))
-    target = math.log(rho_d)
-    evals = 0
-
-    def probe(x0):
-        """f and the forward-difference gradient at x0 (one engine call of 1 + G gain sets)."""
-        nonlocal evals
-        X = np.repeat(x0[None, :], g + 1, axis=0)
-        X[1:] += _FD_STEP * np.eye(g)
-        r = evaluate(_batch(names, X))
-        evals += g + 1
-        rho = np.asarray(r.rho_max, dtype=float)
-        f = np.log(rho) - target
-        return f[0], (f[1:] - f[0]) / _FD_STEP, float(rho[0]), float(np.asarray(r.liouville_residual)[0])
-
-    f, grad, rho, liou = probe(x)
-    it = 0
-    while abs(rho - rho_d) > 1e-3 * tol and it < max_newton:  # one step past tol: smoother curves
-        it += 1
-        nrm = float(grad @ grad)
-        if not (np.isfinite(nrm) and nrm > 0):
-            break
-        step = -f * grad / nrm
-        accepted = False
-        for _ in range(8):  # halve until |f| decreases
-            f1, grad1, rho1, liou1 = probe(x + step)
-            if np.isfinite(f1) and abs(f1) < abs(f):
-                accepted = True
-                break
-            step *= 0.5
-        if not accepted:
-            break
-        x, f, grad, rho, liou = x + step, f1, grad1, rho1, liou1
-    return {"gains": {n: float(np.exp(v)) for n, v in zip(names, x)}, "rho_max": rho, "liouville_residual": liou,
-            "converged": bool(abs(rho - rho_d) <= tol), "iterations": it, "evaluations": evals}
-
-
-def _fallback(evaluate, levels, rho_d, iterations, tol, refine, logger):
+def _fallback(evaluate, levels, rho_d, iterations, tol, refine, logger, gradient=None):
     res = run_taguchi(evaluate, levels, rho_d, iterations, tol=tol, logger=_QUIET)
     out = {"gains": res.gains, "rho_max": res.rho_max, "liouville_residual": res.liouville_residual,
            "converged": res.converged, "method": "taguchi", "evaluations": 9 * iterations + 1, "iterations": 0}
     if not res.converged and refine:
-        ref = refine_gains(evaluate, res.gains, rho_d, tol=tol, logger=logger, **refine)
+        ref = refine_gains(evaluate, res.gains, rho_d, tol=tol, logger=logger, gradient=gradient, **refine)
         if abs(ref["rho_max"] - rho_d) < abs(out["rho_max"] - rho_d):
             out = {**ref, "method": f"taguchi+{ref['method']}", "evaluations": out["evaluations"] + ref["evaluations"],
                    "iterations": 0}
@@ -216,7 +147,8 @@ def gain_schedule(arm, omegas, rho_d, levels: dict, iterations: int = 60, tol: f
     seed = seed_from_cases(cases or {}, omegas, targets)
     if seed is None:
         j0 = 0
-        start = _fallback(evaluator(omegas[0]), levels, targets[0], iterations, tol, refine, logger)
+        start = _fallback(evaluator(omegas[0]), levels, targets[0], iterations, tol, refine, logger,
+                          gradient=None if kw.get("steps") is not None else ln_gradient(arm, float(omegas[0]), kw.get("tol")))
         start_gains, seed_label = start["gains"], "taguchi"
     else:
         j0, cid, start_gains = seed
@@ -226,10 +158,11 @@ def gain_schedule(arm, omegas, rho_d, levels: dict, iterations: int = 60, tol: f
     for j in order:
         nb = start_gains if j == j0 else prev[j - 1 if j > j0 else j + 1]
         ev = evaluator(omegas[j])
-        res = correct_gains(ev, nb, targets[j], tol=tol, max_newton=max_newton)
+        grad = None if kw.get("steps") is not None else ln_gradient(arm, float(omegas[j]), kw.get("tol"))
+        res = correct_gains(ev, nb, targets[j], tol=tol, max_newton=max_newton, gradient=grad)
         method = seed_label if j == j0 else "continuation"
         if not res["converged"]:
-            fb = _fallback(ev, levels, targets[j], iterations, tol, refine, logger)
+            fb = _fallback(ev, levels, targets[j], iterations, tol, refine, logger, gradient=grad)
             logger.info("Omega/pi = %.6g: continuation stopped at |rho|max = %.10g (target %.6g); fallback %s: %.10g",
                         omegas[j] / math.pi, res["rho_max"], targets[j], fb["method"], fb["rho_max"])
             evaluations = res["evaluations"] + fb["evaluations"]
@@ -254,13 +187,11 @@ def gain_schedule(arm, omegas, rho_d, levels: dict, iterations: int = 60, tol: f
 def rule_schedule(arm, omegas, rho_d, rule: dict, logger: logging.Logger | None = None) -> pd.DataFrame:
     """Gains at every Omega of a grid by the sweeps' design rule: at each Omega on its own, the gain set on
     the target nearest in ln k to ``rule["reference"]`` inside ``rule["box"]``
-    (:func:`flexstudy.sweeps.compute.nearest_design`), so the schedule does not depend on where it starts.
+    (:func:`flexstudy.design.nearest.nearest_design`), so the schedule does not depend on where it starts.
 
     Returns the columns of :func:`gain_schedule` (``method`` = ``"nearest"``) and ``distance_ln`` and
     ``reason``.
     """
-    from ..sweeps.compute import nearest_design
-
     logger = logger or log
     omegas = np.asarray(omegas, dtype=float)
     targets = np.broadcast_to(np.asarray(rho_d, dtype=float), omegas.shape)

@@ -84,7 +84,12 @@ def design_gains(arm, case: str, omega: float, rho_d: float, levels: dict, itera
              "liouville_residual": res.liouville_residual, "method": "none",
              "refine_success": None, "message": "not refined"}
     if refine and not res.converged:
-        final = refine_gains(evaluate, res.gains, rho_d, tol=tol, logger=logger, **refine)
+        grad = None
+        if refine.get("method") == "newton":
+            from .nearest import ln_gradient
+
+            grad = ln_gradient(arm, omega)
+        final = refine_gains(evaluate, res.gains, rho_d, tol=tol, logger=logger, gradient=grad, **refine)
     row = {"case": case, "omega": float(omega), "rho_d": float(rho_d), "decay_rate_d": float(decay_rate(rho_d, omega))}
     row.update({g: float(final["gains"][g]) for g in res.factors})
     row.update(rho_max=float(final["rho_max"]), decay_rate=float(decay_rate(final["rho_max"], omega)),

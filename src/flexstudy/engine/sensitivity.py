@@ -53,7 +53,7 @@ from ..errors import ConfigError
 from .floquet import METHODS, DEFAULT_TOL, FloquetResult, balance_of, monodromies_at, solve_floquet
 
 __all__ = ["MonodromySensitivity", "RhoSensitivity", "monodromy_sensitivity", "multiplier_derivatives",
-           "rho_sensitivity", "DERIVATIVE_RTOL", "ACTIVE_RTOL"]
+           "rho_sensitivity", "gain_sensitivity", "DERIVATIVE_RTOL", "ACTIVE_RTOL"]
 
 #: Requested relative accuracy of every multiplier's derivative.
 DERIVATIVE_RTOL = 1e-7
@@ -620,3 +620,85 @@ def rho_sensitivity(arm, omega: float, gains: dict, parameters, values: dict | N
                           gradient=dmod[:, :, 0], gradient_error=err, simple=simple, active=act,
                           active_gradients=grads, sensitivity=sens, liouville_residual=res.liouville_residual,
                           engine_calls=1 + sens.engine_calls)
+
+
+def gain_sensitivity(arms, omega: float, arm_index, gains, names, tol: float | None = None,
+                     rtol: float = DERIVATIVE_RTOL, active_rtol: float = ACTIVE_RTOL, balance=None, cache=None,
+                     context: str = "") -> RhoSensitivity:
+    """:math:`|\\rho|_{\\max}` and its exact gradient w.r.t. the gains of a batch of (arm, gains) pairs at one
+    :math:`\\Omega` (the batched closed loops of :class:`flexstudy.engine.armbatch.SampledArmsSystem`).
+
+    The gains enter :math:`P` affinely, so :math:`\\partial P/\\partial k_g` is a difference of two closed
+    loops (exact to round-off); the monodromy's derivative comes from :func:`monodromy_sensitivity`
+    with the value's steps and error control.
+
+    Parameters
+    ----------
+    arms : list of ArmModel
+        Entry b is ``arms[arm_index[b]]``; the arms share their gain names.
+    omega : float
+        rad/s.
+    arm_index : array_like of int, shape (B,)
+    gains : ndarray, shape (B, G)
+        Gains in the order of ``names``.
+    names : list of str
+        The G gain names.
+    tol : float, optional
+        The value's accuracy (default: the first arm's ``numerics.tol``).
+    balance : ndarray, optional
+        The engine's scaling (default: from the batch).
+    cache : dict, optional
+        Shared cache of the arms' matrices (:class:`SampledArmsSystem`).
+
+    Returns
+    -------
+    RhoSensitivity
+        ``gradient`` is :math:`\\partial|\\rho|_{\\max}/\\partial k_g` (B, G); ``extra["steps"]`` the value's
+        step counts.
+    """
+    from .armbatch import SampledArmsSystem
+
+    arms = list(arms)
+    names = list(names)
+    idx = np.asarray(arm_index, dtype=np.int64)
+    K = np.asarray(gains, dtype=float).reshape(idx.size, len(names))
+    model = arms[0]
+    num = model.numerics
+    tol = float(num["tol"] if tol is None else tol)
+    shared = {} if cache is None else cache
+    G = len(names)
+
+    def system(sub, Kc):
+        kp, kd = model.gain_matrices({g: Kc[:, j] for j, g in enumerate(names)})
+        return SampledArmsSystem(arms, omega, idx[sub], kp, kd, _cache=shared, balance=balance)
+
+    sys = system(np.arange(idx.size), K)
+    bal = balance_of(sys) if balance is None else np.asarray(balance, dtype=float)
+    sys.balance = bal
+    context = context or f"arm '{model.name}' at Omega = {omega:.6g} rad/s"
+    res = solve_floquet(sys, tol=tol, method=num["method"], theta=num["stiffness_theta"], min_steps=num["min_steps"],
+                        context=context + " (gradient)")
+    h = np.maximum(1.0, np.abs(K))
+
+    def dP(t, sub):
+        sub = np.asarray(sub)
+        m = 2 * model.n
+        out = np.empty((np.asarray(t).size, sub.size, G, m, m))
+        for j in range(G):
+            e = np.zeros((sub.size, G))
+            e[:, j] = h[sub, j]
+            out[:, :, j] = (system(sub, K[sub] + e).P(t) - system(sub, K[sub] - e).P(t)) \
+                / (2.0 * h[sub, j])[None, :, None, None]
+        return out
+
+    scale = np.array([max(float(np.max(np.abs(K[:, j]))), 1e-12) for j in range(G)]) if idx.size else np.ones(G)
+    sens = monodromy_sensitivity(sys, dP, G, result=res, tol=tol, rtol=rtol, scale=scale, balance=bal,
+                                 context=context + " (gradient)")
+    act, grads, dmod = _active_set(sens.multipliers, sens.d_multipliers, active_rtol)
+    simple = np.array([a.size == 1 for a in act], dtype=bool)
+    return RhoSensitivity(parameters=names, values=K, rho_max=np.asarray(res.rho_max, dtype=float),
+                          gradient=dmod[:, :, 0], gradient_error=sens.modulus_error_estimate[:, :, 0], simple=simple,
+                          active=act, active_gradients=grads, sensitivity=sens,
+                          liouville_residual=np.asarray(res.liouville_residual, dtype=float),
+                          engine_calls=1 + sens.engine_calls,
+                          extra={"steps": np.asarray(res.steps_used, dtype=int)})

@@ -6,31 +6,14 @@ settings), never on the other points of its block: the points of a block at one
 and the engine treats every batch entry on its own (its steps, its arithmetic).
 The tests compare blocks of different sizes bit for bit.
 
-**design** (the selection rule).  The target :math:`|\\rho|_{\\max}(k) = \\rho_d` is one
-equation in the G gains, so it holds on a (G-1)-dimensional set.  The design of a point is
-the gain set of that set *nearest in* :math:`\\ln k` *to the sweep's reference gains*
-:math:`k_{\\mathrm{ref}}`:
-
-.. math::
-    x^* = \\arg\\min_x \\tfrac12\\|x - x_{\\mathrm{ref}}\\|^2\\quad\\text{s.t.}\\quad
-    f(x) = \\ln|\\rho|_{\\max}(e^x) - \\ln\\rho_d = 0,\\qquad x = \\ln k,
-
-unit-free (a relative change of each gain costs the same) and a function of the point
-alone.  It is found from :math:`x_0 = x_{\\mathrm{ref}}` by linearized projections: with
-:math:`f, g = \\nabla f` at :math:`x_j` (forward differences, one batched call),
-
-.. math::
-    y = x_{\\mathrm{ref}} - \\frac{f + g^T(x_{\\mathrm{ref}} - x_j)}{\\|g\\|^2}\\,g,
-
-the point of the linearized target set nearest to :math:`x_{\\mathrm{ref}}` (the first step
-is the minimum-norm Newton step), clipped to the gain box; the step :math:`x_j \\to
-x_j + \\alpha(y - x_j)` is accepted when it lowers the exact penalty
-:math:`\\tfrac12\\|x - x_{\\mathrm{ref}}\\|^2 + \\mu|f|` (:math:`\\mu` above the multiplier
-estimate :math:`\\|y - x_{\\mathrm{ref}}\\|/\\|g\\|`), else :math:`\\alpha` is halved.  A point is
-**converged** when :math:`|\\,|\\rho|_{\\max} - \\rho_d| \\le` ``tol`` and the last accepted step
-is below ``xtol`` (a stationary point of the projection).  Otherwise it is kept with
-``converged = false`` and the reason (target below the fastest decay of the box, the
-nearest point on the box bound, iteration limit, line search).
+**design** (the selection rule, :mod:`flexstudy.design.nearest`).  The target
+:math:`|\\rho|_{\\max}(k) = \\rho_d` holds on a (G-1)-dimensional set of gains; the design of a point
+is the gain set of that set inside the gain box *nearest in* :math:`\\ln k` *to the sweep's reference
+gains* (``rule: nearest``: the first root of the target on a fan of rays from the reference, then
+projections with the exact gradient of :math:`|\\rho|_{\\max}` from the nearest roots), or the
+scaled reference gain set nearest to it (``rule: scale``).  A point that misses the target is kept
+with ``converged = false`` and the reason (target below the fastest decay of the box, no ray of the
+box reaches it, iteration limit, line search).
 
 **fastest**: the smallest :math:`|\\rho|_{\\max}` in the gain box (:mod:`flexstudy.design.fastest`'s
 compass search on :math:`\\ln|\\rho|_{\\max}` in :math:`\\ln k`, from the reference gains, the
@@ -63,6 +46,7 @@ from ..engine.floquet import solve_floquet
 from ..engine.armbatch import SampledArmsSystem
 from .spec import (ANALYSES, Sweep, arm_data_at, code_fingerprint, point_key, point_omega, point_target,
                      sweep_points)
+from ..design.nearest import DESIGN_DEFAULTS, GainEngine as _Engine, nearest_design, RULES as _RULES
 from ..design.targets import decay_rate, resolve_target
 from ..validity import COLUMNS as VALIDITY_COLUMNS, NULLABLE as VALIDITY_NULLABLE, resolve_thresholds, validity_measures
 
@@ -71,12 +55,10 @@ __all__ = ["NULLABLE", "nearest_design", "compute_points", "compute_block", "DES
 
 log = logging.getLogger(__name__)
 
-DESIGN_DEFAULTS = {"tol": 1e-6, "xtol": 1e-6, "max_iter": 60}
 FASTEST_DEFAULTS = {"candidates": 16, "starts": 2, "maxiter": 60, "xtol": 1e-2, "seed": 0}
 EFFORT_DEFAULTS = {"points": 201, "substeps": 8}
 #: requested accuracy of |rho|max (the engine's tol) for every sweep evaluation
 ENGINE_DEFAULTS = {"tol": 1e-9}
-_FD = 1e-6
 #: columns that may hold nulls (not applicable to the row's analysis, or no target / no periodic response)
 NULLABLE = ("rho_d", "decay_rate_d", "distance_ln", "rho_min", "decay_rate_min", "peak_tip_deflection",
             "peak_tip_error", "periodicity_residual", *[f"peak_force{j}" for j in range(1, 9)],
@@ -111,38 +93,6 @@ def _arm_index(sw: Sweep, row: dict, arms: list, cache: dict, nominal) -> int:
     return cache[key]
 
 
-class _Engine:
-    """|rho|max of (arm, gains) pairs at one Omega, one batched engine call per request.
-
-    The engine's scaling is that of the sweep's nominal arm (its file unchanged) at this Omega with
-    ``gains0``, the same for every block: a point's result does not depend on its block.
-    """
-
-    def __init__(self, arms, omega, names, tol, nominal, gains0):
-        from ..engine.floquet import balance_of
-        from ..engine.linsys import closed_loop
-
-        self.arms, self.omega, self.names, self.tol = arms, float(omega), list(names), float(tol)
-        self.calls = 0
-        self.balance = balance_of(closed_loop(nominal, self.omega, {g: [float(gains0[g])] for g in self.names}))
-
-    def __call__(self, idx, X):
-        """``idx`` (B,) arm indices, ``X`` (B, G) ln-gains -> rho_max, liouville residual, steps (B,)."""
-        idx = np.asarray(idx)
-        if idx.size == 0:
-            return np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
-        gains = {g: np.exp(X[:, i]) for i, g in enumerate(self.names)}
-        kp, kd = self.arms[0].gain_matrices(gains)
-        sys = SampledArmsSystem(self.arms, self.omega, idx, kp, kd, balance=self.balance)
-        num = self.arms[0].numerics
-        r = solve_floquet(sys, tol=self.tol, method=num["method"], theta=num["stiffness_theta"],
-                          min_steps=num["min_steps"],
-                          context=f"sweep arm '{self.arms[0].name}' at Omega = {self.omega:.6g} rad/s")
-        self.calls += 1
-        return (np.asarray(r.rho_max, dtype=float), np.asarray(r.liouville_residual, dtype=float),
-                np.asarray(r.steps_used, dtype=int))
-
-
 def reference_gains(sw: Sweep) -> dict:
     """The sweep's reference gain set: the design's reference, else the fastest search's, else the evaluated
     gains, else the geometric centre of the first gain box."""
@@ -152,206 +102,6 @@ def reference_gains(sw: Sweep) -> dict:
             return dict(an[key][sub])
     box = next(a["box"] for a in an.values() if "box" in a)
     return {g: math.sqrt(lo * hi) for g, (lo, hi) in box.items()}
-
-
-def _probe(engine, idx, X, ln_rho_d):
-    """f = ln|rho|max - ln rho_d and its forward-difference gradient in ln k at each row of X."""
-    p, g = X.shape
-    XX = np.repeat(X[:, None, :], g + 1, axis=1)
-    XX[:, 1:, :] += _FD * np.eye(g)[None]
-    rho, liou, steps = engine(np.repeat(idx, g + 1), XX.reshape(-1, g))
-    rho, liou, steps = rho.reshape(p, g + 1), liou.reshape(p, g + 1), steps.reshape(p, g + 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = np.log(rho) - ln_rho_d[:, None]
-    return f[:, 0], (f[:, 1:] - f[:, :1]) / _FD, rho[:, 0], liou[:, 0], steps[:, 0]
-
-
-def _design(engine, idx, rho_d, spec, rho_min=None):
-    """The design rule (module docstring) for the points ``idx`` (one arm each), vectorized over points."""
-    names = engine.names
-    s = {**DESIGN_DEFAULTS, **spec}
-    tol, xtol, max_iter = float(s["tol"]), float(s["xtol"]), int(s["max_iter"])
-    lo = np.log([float(spec["box"][g][0]) for g in names])
-    hi = np.log([float(spec["box"][g][1]) for g in names])
-    xref = np.log([float(spec["reference"][g]) for g in names])
-    p = len(idx)
-    ln_rho_d = np.log(rho_d)
-    X = np.tile(xref, (p, 1))
-    F, G, R, L, S = _probe(engine, idx, X, ln_rho_d)
-    evals = np.full(p, G.shape[1] + 1)
-    mu = np.ones(p)
-    alpha = np.ones(p)
-    last = np.full(p, np.inf)
-    it = np.zeros(p, dtype=int)
-    status = np.array([""] * p, dtype=object)
-    done = np.zeros(p, dtype=bool)
-    # points the engine calls unstable beyond measure (rho not finite) stop at once
-    bad = ~np.isfinite(F) | ~np.all(np.isfinite(G), axis=1)
-    status[bad], done[bad] = "the engine gave no finite |rho|max at the reference gains", True
-    while not done.all():
-        act = np.where(~done)[0]
-        it[act] += 1
-        g = G[act]
-        gg = np.einsum("ij,ij->i", g, g)
-        d = xref - X[act]
-        num = F[act] + np.einsum("ij,ij->i", g, d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            Y = xref - (num / gg)[:, None] * g
-        Y = np.clip(Y, lo, hi)
-        lam = np.linalg.norm(Y - xref, axis=1) / np.sqrt(gg)
-        mu[act] = np.maximum(mu[act], 2.0 * lam + 1e-3)
-        T = X[act] + alpha[act, None] * (Y - X[act])
-        Ft, Gt, Rt, Lt, St = _probe(engine, idx[act], T, ln_rho_d[act])
-        evals[act] += g.shape[1] + 1
-        phi0 = 0.5 * np.sum((X[act] - xref) ** 2, axis=1) + mu[act] * np.abs(F[act])
-        phi1 = 0.5 * np.sum((T - xref) ** 2, axis=1) + mu[act] * np.abs(Ft)
-        stepn = np.linalg.norm(T - X[act], axis=1)
-        ok = np.isfinite(Ft) & np.all(np.isfinite(Gt), axis=1) & ((phi1 < phi0) | (stepn <= xtol))
-        for k, a in enumerate(act):
-            if ok[k]:
-                X[a], F[a], G[a], R[a], L[a], S[a] = T[k], Ft[k], Gt[k], Rt[k], Lt[k], St[k]
-                last[a], alpha[a] = stepn[k], 1.0
-                if abs(R[a] - rho_d[a]) <= tol and last[a] <= xtol:
-                    done[a] = True
-                    continue
-            else:
-                alpha[a] *= 0.5
-                if alpha[a] < 2.0 ** -12:
-                    status[a], done[a] = "line search failed", True
-                    continue
-            if it[a] >= max_iter and not done[a]:
-                status[a], done[a] = f"iteration limit ({max_iter}) reached", True
-    conv = np.abs(R - rho_d) <= tol
-    conv &= last <= xtol
-    on_bound = np.any((X <= lo + 1e-12) | (X >= hi - 1e-12), axis=1)
-    reasons = []
-    for a in range(p):
-        if conv[a]:
-            reasons.append("")
-            continue
-        why = []
-        if rho_min is not None and np.isfinite(rho_min[a]) and rho_min[a] > rho_d[a]:
-            why.append(f"rho_d = {rho_d[a]:.6g} is below the fastest decay of the box (rho_min = {rho_min[a]:.6g})")
-        elif on_bound[a] and abs(R[a] - rho_d[a]) > tol:
-            why.append("the nearest gains on the target set lie outside the gain box")
-        if status[a]:
-            why.append(status[a])
-        if abs(R[a] - rho_d[a]) <= tol and not why:
-            why.append("on the target set but not stationary")
-        reasons.append("; ".join(why) or f"|rho|max = {R[a]:.8g} misses rho_d = {rho_d[a]:.6g}")
-    return {"X": X, "rho": R, "liou": L, "steps": S, "converged": conv, "reason": reasons, "iterations": it,
-            "evaluations": evals, "distance": np.linalg.norm(X - xref, axis=1), "on_bound": on_bound}
-
-
-def _design_scale(engine, idx, rho_d, spec, grid_points: int = 17, max_iter: int = 40):
-    r"""The ``scale`` rule: :math:`k = \lambda k_{\mathrm{ref}}` with the :math:`\lambda` nearest to 1 (in
-    :math:`|\ln\lambda|`) where :math:`|\rho|_{\max} = \rho_d`, inside the box.  A grid of
-    ``grid_points`` values of :math:`\ln\lambda` over the box brackets the roots; the bracket nearest to
-    :math:`\lambda = 1` is refined by the Illinois (modified regula falsi) method."""
-    names = engine.names
-    tol = float(spec.get("tol", DESIGN_DEFAULTS["tol"]))
-    lo = np.log([float(spec["box"][g][0]) for g in names])
-    hi = np.log([float(spec["box"][g][1]) for g in names])
-    xref = np.log([float(spec["reference"][g]) for g in names])
-    s_lo, s_hi = float(np.max(lo - xref)), float(np.min(hi - xref))
-    p = len(idx)
-    ln_rho_d = np.log(rho_d)
-    S = np.unique(np.concatenate([np.linspace(s_lo, s_hi, grid_points), [0.0]]))
-    m = S.size
-    rho, liou, steps = engine(np.repeat(idx, m), (xref[None, None, :] + S[None, :, None]).repeat(p, 0).reshape(-1, len(names)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        F = (np.log(rho) - np.repeat(ln_rho_d, m)).reshape(p, m)
-    F = np.where(np.isfinite(F), F, 50.0)  # not finite: far above the target
-    evals = np.full(p, m)
-    a = np.full(p, np.nan)
-    b = np.full(p, np.nan)
-    fa, fb = np.full(p, np.nan), np.full(p, np.nan)
-    for i in range(p):
-        ch = np.where(np.sign(F[i, :-1]) * np.sign(F[i, 1:]) <= 0)[0]
-        if ch.size:
-            j = ch[np.argmin(np.minimum(np.abs(S[ch]), np.abs(S[ch + 1])))]
-            a[i], b[i], fa[i], fb[i] = S[j], S[j + 1], F[i, j], F[i, j + 1]
-    ok = np.isfinite(a)
-    x = np.where(ok, 0.5 * (a + b), 0.0)
-    R = np.full(p, np.nan)
-    L = np.full(p, np.nan)
-    St = np.zeros(p, dtype=int)
-    it = np.zeros(p, dtype=int)
-    done = ~ok
-    side = np.zeros(p, dtype=int)
-    while not done.all():
-        act = np.where(~done)[0]
-        it[act] += 1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            c = (a[act] * fb[act] - b[act] * fa[act]) / (fb[act] - fa[act])
-        c = np.where(np.isfinite(c) & (c > np.minimum(a[act], b[act])) & (c < np.maximum(a[act], b[act])), c,
-                     0.5 * (a[act] + b[act]))
-        r, li, st = engine(idx[act], xref[None, :] + c[:, None])
-        evals[act] += 1
-        with np.errstate(divide="ignore"):
-            fc = np.log(r) - ln_rho_d[act]
-        fc = np.where(np.isfinite(fc), fc, 50.0)
-        x[act], R[act], L[act], St[act] = c, r, li, st
-        for k, i in enumerate(act):
-            if abs(r[k] - rho_d[i]) <= 0.1 * tol or abs(b[i] - a[i]) < 1e-13 or it[i] >= max_iter:
-                done[i] = True
-                continue
-            if np.sign(fc[k]) == np.sign(fb[i]):
-                b[i], fb[i] = c[k], fc[k]
-                if side[i] == -1:
-                    fa[i] *= 0.5
-                side[i] = -1
-            else:
-                a[i], fa[i] = c[k], fc[k]
-                if side[i] == 1:
-                    fb[i] *= 0.5
-                side[i] = 1
-    X = xref[None, :] + x[:, None]
-    conv = ok & (np.abs(R - rho_d) <= tol)
-    reasons = []
-    for i in range(p):
-        if conv[i]:
-            reasons.append("")
-        elif not ok[i]:
-            reasons.append(f"|rho|max = rho_d on no scaled reference gain set inside the box (|rho|max from "
-                           f"{np.exp(F[i].min()) * rho_d[i]:.6g} to {np.exp(F[i].max()) * rho_d[i]:.6g})")
-        else:
-            reasons.append(f"iteration limit ({max_iter}) reached at |rho|max = {R[i]:.8g}")
-    return {"X": X, "rho": np.where(ok, R, np.exp(F[:, np.argmin(np.abs(S))]) * rho_d), "liou": np.nan_to_num(L),
-            "steps": St, "converged": conv, "reason": reasons, "iterations": it, "evaluations": evals,
-            "distance": np.linalg.norm(X - xref, axis=1), "on_bound": np.zeros(p, dtype=bool)}
-
-
-def nearest_design(arm, omega: float, rho_d: float, spec: dict, tol: float | None = None) -> dict:
-    """The design rule of a sweep (module docstring) for one arm at one Omega, e.g. for a gain schedule.
-
-    Parameters
-    ----------
-    arm : ArmModel
-    omega : float
-        rad/s.
-    rho_d : float
-        Target in (0, 1).
-    spec : dict
-        ``reference`` and ``box`` gain sets, optional ``rule`` (``nearest``, default, or ``scale``), ``tol``,
-        ``xtol``, ``max_iter``.
-    tol : float, optional
-        Engine accuracy of |rho|max (default :data:`ENGINE_DEFAULTS`).
-
-    Returns
-    -------
-    dict
-        ``gains``, ``rho_max``, ``converged``, ``reason``, ``distance_ln``, ``iterations``, ``evaluations``,
-        ``steps``, ``liouville_residual``.
-    """
-    names = list(arm.gain_names)
-    eng = _Engine([arm], omega, names, float(tol or ENGINE_DEFAULTS["tol"]), arm, spec["reference"])
-    rule = _design if spec.get("rule", "nearest") == "nearest" else _design_scale
-    r = rule(eng, np.zeros(1, dtype=int), np.array([float(rho_d)]), spec)
-    return {"gains": {g: float(v) for g, v in zip(names, np.exp(r["X"][0]))}, "rho_max": float(r["rho"][0]),
-            "converged": bool(r["converged"][0]), "reason": r["reason"][0], "distance_ln": float(r["distance"][0]),
-            "iterations": int(r["iterations"][0]), "evaluations": int(r["evaluations"][0]),
-            "steps": int(r["steps"][0]), "liouville_residual": float(r["liou"][0])}
 
 
 def _fastest(engine, idx, spec, extra_starts=None):
@@ -483,7 +233,7 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
         des = fast = None
         if "design" in sw.analyses:
             rule = sw.analyses["design"].get("rule", "nearest")
-            des = (_design if rule == "nearest" else _design_scale)(eng, idx, rho_d, sw.analyses["design"])
+            des = _RULES[rule](eng, idx, rho_d, sw.analyses["design"])
         if "fastest" in sw.analyses:
             fast = _fastest(eng, idx, sw.analyses["fastest"], extra_starts=None if des is None else des["X"])
             if des is not None:  # the reason of an unmet target uses rho_min
