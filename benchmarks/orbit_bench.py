@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from reference_workload import reference_seconds  # noqa: E402
 
 from flexstudy import load_arm  # noqa: E402
-from flexstudy.report.papers.reference import PAPERS  # noqa: E402
+from flexstudy.papers.reference import PAPERS  # noqa: E402
 from flexstudy.response.continuation import continue_orbits, parameter_family  # noqa: E402
 from flexstudy.response.orbits import periodic_orbit  # noqa: E402
 

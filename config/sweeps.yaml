@@ -61,7 +61,7 @@ sweeps:
         caption: "Fastest decay rate sigma_min (1/s) in the gain box"
 
   # (b) the RR arm with a flexible link 2 (config/arms/rr_rigid_flexible.yaml): link-2 length x payload at
-  # Omega = pi and 2 pi, 9 x 9 x 2 = 162 designs for rho_d = 0.5
+  # Omega = pi and 2 pi, 9 x 9 x 2 = 162 nearest designs for rho_d = 0.5
   rr_link2_length_payload:
     arm: config/arms/rr_rigid_flexible.yaml
     axes:
@@ -74,8 +74,8 @@ sweeps:
     engine: {tol: 1.0e-7, specialise: true}
     analyses:
       design:
-        # four gains: the reference set scaled by the common factor nearest to 1 that meets rho_d
-        rule: scale
+        # four gains: the gain set on the target nearest in ln k to the reference (96 rays; docs/sweeps.md)
+        rule: nearest
         tol: 1.0e-5
         reference: {kp1: 5.0, kp2: 3.0, kd1: 1.0, kd2: 0.5}
         box: {kp1: [0.1, 100.0], kp2: [0.05, 50.0], kd1: [0.01, 20.0], kd2: [0.005, 10.0]}

@@ -8,7 +8,7 @@ from reference_monodromy import scipy_rho_max
 
 from flexstudy import ConfigError, NumericalError
 from flexstudy.report.papers import discrepancies as D
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 
 PI = np.pi
 

@@ -29,7 +29,7 @@ from flexstudy.models.arms import read_yaml
 from flexstudy.response.fidelity import (MODEL_LEVELS, arm_variant, elastic_frequencies, fidelity_frame, fidelity_table,
                                 mode_convergence_rows, variant_data)
 from flexstudy.models.modes import clamped_free_roots, mode_shape
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 
 ARMS_DIR = Path(__file__).parents[1] / "config" / "arms"
 SL = ARMS_DIR / "single_link.yaml"

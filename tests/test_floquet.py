@@ -30,7 +30,7 @@ from flexstudy.engine.floquet import (
     tree_product,
 )
 from flexstudy.engine.linsys import closed_loop
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 from flexstudy.design.taguchi import l9_array
 
 TWO_PI = 2.0 * np.pi

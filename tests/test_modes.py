@@ -8,9 +8,9 @@ import pytest
 from flexstudy import ConfigError
 from flexstudy.models.modes import clamped_free_roots, modal_constants, mode_shape
 
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 
-# The papers' printed constants (from flexstudy.report.papers.reference, never retyped), all
+# The papers' printed constants (from flexstudy.papers.reference, never retyped), all
 # computed with beta_1 l = 1.875 (not the exact root).  Our names -> the reference's keys.
 _KEYS = {"C1": "C", "D1": "D", "m11": "m", "k11": "k_star", "X1": "X_tip"}
 SINGLE_LINK_PAPER = PAPERS["single_link_2023"]["modal_constants"]  # below Table I (l = 0.9 m)

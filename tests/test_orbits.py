@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 from flexstudy import load_arm
 from flexstudy.engine.stability import floquet
 from flexstudy.errors import ConfigError
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 from flexstudy.response.periodic import periodic_response
 from flexstudy.response.orbits import _scaled_arm, match_multipliers, orbit_case, periodic_orbit
 

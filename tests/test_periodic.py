@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 import flexstudy
 from flexstudy import ConfigError, UnstableError
 from flexstudy.engine.linsys import closed_loop
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 from flexstudy.response.periodic import periodic_response, transient_response
 from reference_monodromy import scipy_rho_max
 

@@ -8,7 +8,7 @@ from reference_monodromy import scipy_rho_max
 
 import flexstudy
 from flexstudy import ConfigError
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 from flexstudy.design.refine import GAIN_FLOOR, refine_gains
 
 

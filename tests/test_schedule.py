@@ -140,7 +140,7 @@ def test_rule_schedule_does_not_depend_on_its_grid():
     import math
 
     from flexstudy import load_arm
-    from flexstudy.report.papers.reference import PAPERS
+    from flexstudy.papers.reference import PAPERS
     from flexstudy.design.schedule import rule_schedule
     from flexstudy.engine.stability import floquet
 

@@ -8,7 +8,7 @@ import pytest
 
 import flexstudy
 from flexstudy import ConfigError
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 from flexstudy.design.taguchi import l9_array, level_means, refine_levels, run_taguchi, snr
 
 TWO_PI = 2.0 * np.pi

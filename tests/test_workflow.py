@@ -170,7 +170,7 @@ def test_data_contract(smoke_run):
     res = smoke_run / "results"
     mc = pd.read_parquet(res / "single_link" / "modal_constants.parquet")
     assert {"mode", "beta_l", "X_tip", "C", "D", "m", "k_star"} <= set(mc.columns)
-    from flexstudy.report.papers.reference import PAPERS  # printed values come from the reference module only
+    from flexstudy.papers.reference import PAPERS  # printed values come from the reference module only
 
     assert abs(mc["C"].iloc[0] - PAPERS["single_link_2023"]["modal_constants"]["C"]) < 1e-9
 

@@ -21,7 +21,7 @@ params from it; the plan itself knows nothing of Snakemake.
 from __future__ import annotations
 
 from .config import resolve_schedule, resolve_study
-from .report.papers.reference import PAPERS
+from .papers.reference import PAPERS
 from .report.plots.labels import arm_labels
 from .report.plots.registry import figure_kind
 from .report.tables import TABLE_KINDS
@@ -85,7 +85,7 @@ class Plan:
         return out
 
     def paper_gains(self, study: str, case: str):
-        """The gains the study's paper prints for a case (``flexstudy.report.papers.reference``), else None."""
+        """The gains the study's paper prints for a case (``flexstudy.papers.reference``), else None."""
         ref = PAPERS.get(self.studies[study].get("reference"), {})
         return ref.get("gains", {}).get(case)
 

@@ -4,7 +4,7 @@ ours (rule tables_<study>)."""
 from pathlib import Path
 
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
-from flexstudy.report.papers.reference import PAPERS
+from flexstudy.papers.reference import PAPERS
 from flexstudy.report.tables import build_table, column_units, to_html, to_markdown
 from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE
 

@@ -57,10 +57,10 @@ __all__ = ["GainEngine", "DESIGN_DEFAULTS", "nearest_on_target", "scale_on_targe
            "ray_directions", "ln_gradient", "correct_gains"]
 
 #: Defaults of the design rules (``tol`` on |rho|max, ``xtol`` on the last step in ln k).
-DESIGN_DEFAULTS = {"tol": 1e-6, "xtol": 1e-6, "max_iter": 60, "candidates": 3, "ray_tol": 1e-3}
+DESIGN_DEFAULTS = {"tol": 1e-6, "xtol": 1e-6, "max_iter": 60, "candidates": 4, "ray_tol": 1e-3}
 #: ``rays`` and ``ray_points`` by the number of gains (G = 1, 2, more).
 RAY_DEFAULTS = {1: (2, 24), 2: (32, 16)}
-RAY_DEFAULTS_MANY = (48, 8)
+RAY_DEFAULTS_MANY = (96, 6)
 #: relative step of the forward differences in ln k of :func:`correct_gains` without an exact gradient
 _FD_STEP = 1e-6
 #: f of a gain set whose |rho|max is not finite (unstable beyond measure): far above every target.
@@ -241,35 +241,58 @@ def _ray_roots(engine, idx, ln_rho_d, xref, lo, hi, dirs, npts, ftol, max_iter=3
     return t, f0, F, count
 
 
+def _kkt_step(H, g, r, f, free):
+    """SQP step of min 1/2|x - xref|^2 s.t. f = 0 in the free gains: [[H, g], [g^T, 0]] [d; lam] = [-r; -f]."""
+    G = g.size
+    d = np.zeros(G)
+    fr = np.where(free)[0]
+    if fr.size == 0:
+        return d, 0.0
+    Hf = H[np.ix_(fr, fr)]
+    gf = g[fr]
+    K = np.zeros((fr.size + 1, fr.size + 1))
+    K[:-1, :-1], K[:-1, -1], K[-1, :-1] = Hf, gf, gf
+    rhs = np.concatenate([-r[fr], [-f]])
+    try:
+        sol = np.linalg.solve(K, rhs)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    d[fr] = sol[:-1]
+    return d, float(sol[-1])
+
+
 def _converge(engine, idx, X, ln_rho_d, rho_d, xref, lo, hi, tol, xtol, max_iter):
-    """Converge the candidates X (q, G) (points ``idx`` (q,)) to the nearest point of the target set (module notes)."""
+    """Converge the candidates X (q, G) (points ``idx`` (q,)) to the nearest point of the target set: SQP on
+    min 1/2|x - x_ref|^2 s.t. f(x) = 0 with the exact gradient of f, a damped BFGS estimate of the Lagrangian's
+    Hessian (the identity at the start: the first step is the projection of the module notes), gains that
+    leave the box held at their bound, and the exact penalty 1/2|x - x_ref|^2 + mu|f| as merit."""
     q, G = X.shape
     eps = 1e-12
     X = np.clip(X, lo, hi)
     R, Gr, simple, L, S = engine.gradient(idx, X)
     F = _f(R, ln_rho_d)
     held = (X <= lo + eps) | (X >= hi - eps)
+    H = np.tile(np.eye(G), (q, 1, 1))
+    lam = np.zeros(q)
     mu = np.ones(q)
     alpha = np.ones(q)
+    D = np.zeros((q, G))
     last = np.full(q, np.inf)
     it = np.zeros(q, dtype=int)
     status = np.array([""] * q, dtype=object)
     done = ~np.isfinite(R) | ~np.all(np.isfinite(Gr), axis=1)
     status[done] = "the engine gave no finite |rho|max or gradient at the start"
+    fresh = np.ones(q, dtype=bool)  # a new iterate: its SQP step is computed
     while not done.all():
         act = np.where(~done)[0]
         it[act] += 1
-        free = ~held[act]
-        g = np.where(free, Gr[act], 0.0)
-        gg = np.einsum("ij,ij->i", g, g)
-        d = np.where(free, xref - X[act], 0.0)
-        num = F[act] + np.einsum("ij,ij->i", g, d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            Y = np.where(free, xref - (num / gg)[:, None] * g, X[act])
-        Yc = np.clip(Y, lo, hi)
-        lam = np.linalg.norm(Yc - xref, axis=1) / np.sqrt(gg)
-        mu[act] = np.maximum(mu[act], 2.0 * lam + 1e-3)
-        T = X[act] + alpha[act, None] * (Yc - X[act])
+        for a in act:
+            if fresh[a]:
+                d, lam[a] = _kkt_step(H[a], Gr[a], X[a] - xref, F[a], ~held[a])
+                D[a] = d
+                mu[a] = max(mu[a], 2.0 * abs(lam[a]) + 1e-3)
+                fresh[a] = False
+        T = np.clip(X[act] + alpha[act, None] * D[act], lo, hi)
         Rt, Gt, st, Lt, St = engine.gradient(idx[act], T)
         Ft = _f(Rt, ln_rho_d[act])
         phi0 = 0.5 * np.sum((X[act] - xref) ** 2, axis=1) + mu[act] * np.abs(F[act])
@@ -277,13 +300,21 @@ def _converge(engine, idx, X, ln_rho_d, rho_d, xref, lo, hi, tol, xtol, max_iter
         stepn = np.linalg.norm(T - X[act], axis=1)
         ok = np.isfinite(Rt) & np.all(np.isfinite(Gt), axis=1) & ((phi1 < phi0) | (stepn <= xtol))
         for k, a in enumerate(act):
-            if not np.all(np.isfinite(gg[k:k + 1])) or gg[k] == 0.0:
-                status[a], done[a] = "the gradient of |rho|max vanishes in the free gains", True
-                continue
             if ok[k]:
+                s_ = T[k] - X[a]
+                y_ = s_ + lam[a] * (Gt[k] - Gr[a])  # change of the Lagrangian's gradient
+                Hs = H[a] @ s_
+                sHs, sy = float(s_ @ Hs), float(s_ @ y_)
+                if sHs > 1e-300:
+                    if sy < 0.2 * sHs:  # Powell's damping keeps H positive definite
+                        th = 0.8 * sHs / (sHs - sy)
+                        y_ = th * y_ + (1.0 - th) * Hs
+                        sy = float(s_ @ y_)
+                    H[a] = H[a] - np.outer(Hs, Hs) / sHs + np.outer(y_, y_) / sy
+                newly = (np.abs(T[k] - np.clip(X[a] + alpha[a] * D[a], -np.inf, np.inf)) > eps) & ~held[a]
+                held[a] = held[a] | newly | (T[k] <= lo + eps) & (D[a] < 0) | (T[k] >= hi - eps) & (D[a] > 0)
                 X[a], F[a], Gr[a], R[a], L[a], S[a], simple[a] = T[k], Ft[k], Gt[k], Rt[k], Lt[k], St[k], st[k]
-                last[a], alpha[a] = stepn[k], 1.0
-                held[a] = held[a] | (Y[k] < lo - eps) | (Y[k] > hi + eps)
+                last[a], alpha[a], fresh[a] = stepn[k], 1.0, True
                 if abs(R[a] - rho_d[a]) <= tol and last[a] <= xtol:
                     # a held gain is released when its bound multiplier has the wrong sign
                     fr = ~held[a]
@@ -301,8 +332,11 @@ def _converge(engine, idx, X, ln_rho_d, rho_d, xref, lo, hi, tol, xtol, max_iter
             else:
                 alpha[a] *= 0.5
                 if alpha[a] < 2.0 ** -12:
-                    status[a], done[a] = "line search failed", True
-                    continue
+                    if not np.allclose(H[a], np.eye(G)):  # a poor Hessian estimate: restart from the identity
+                        H[a], alpha[a], fresh[a] = np.eye(G), 1.0, True
+                    else:
+                        status[a], done[a] = "line search failed", True
+                        continue
             if it[a] >= max_iter and not done[a]:
                 status[a], done[a] = f"iteration limit ({max_iter}) reached", True
     conv = (np.abs(R - rho_d) <= tol) & (last <= xtol)

@@ -1,7 +1,7 @@
 """Paper tables rebuilt from the pipeline's stage tables, with the papers' printed values beside ours.
 
 Each builder takes the computed stage tables (and, optionally, the reference
-values of :mod:`flexstudy.report.papers.reference`) and returns one tidy DataFrame; the
+values of :mod:`flexstudy.papers.reference`) and returns one tidy DataFrame; the
 ``paper_*`` columns are reference values only and ``rel_dev_*`` / ``diff_*``
 columns give the deviation of ours from them.
 """
@@ -189,7 +189,7 @@ def build_table(kind: str, inputs: dict, ref: dict | None, spec: dict) -> pd.Dat
     inputs : dict
         The kind's inputs (:attr:`TableKind.inputs`) and ``rho_d``.
     ref : dict or None
-        Reference values of the paper (:mod:`flexstudy.report.papers.reference`), for the ``paper_*`` columns.
+        Reference values of the paper (:mod:`flexstudy.papers.reference`), for the ``paper_*`` columns.
     spec : dict
         The table's configuration.
 

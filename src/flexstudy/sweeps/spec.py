@@ -256,7 +256,7 @@ def resolve_sweep(name: str, spec: dict, source: str = "<config>", root=".", che
             analyses[an] = copy.deepcopy(spec["analyses"][an])
     ev = analyses.get("evaluate")
     if ev is not None and "paper" in ev:
-        from ..report.papers.reference import PAPERS
+        from ..papers.reference import PAPERS
 
         w = f"{source}: {where}.analyses.evaluate"
         if ev["paper"] not in PAPERS:

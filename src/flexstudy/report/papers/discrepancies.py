@@ -2,7 +2,7 @@
 
 The evidence functions return tidy :class:`pandas.DataFrame` s computed by the library's
 own engine (:func:`flexstudy.floquet`), with the paper's printed numbers beside ours in
-``paper_*`` columns. The printed numbers come from :mod:`flexstudy.report.papers.reference` (plus the
+``paper_*`` columns. The printed numbers come from :mod:`flexstudy.papers.reference` (plus the
 printed rho_d of Table 7) and are used as reference columns only, never as results of ours. ``docs/tr_discrepancies.md``
 discusses the numbers.
 
@@ -42,7 +42,7 @@ from ...models.modes import modal_constants
 from ...models.motion import HarmonicLaw
 from ...engine.stability import floquet
 from ...design.taguchi import l9_array, level_means, run_taguchi, snr
-from .reference import PAPERS
+from ...papers.reference import PAPERS
 
 __all__ = [
     "TABLE3_LEVELS",
