@@ -63,6 +63,7 @@ from ..engine.floquet import solve_floquet
 from ..engine.armbatch import SampledArmsSystem
 from .spec import (ANALYSES, Sweep, arm_data_at, code_fingerprint, point_key, point_omega, point_target,
                      sweep_points)
+from .gradients import add_gradients, finish_gradient_columns, gradient_null_ok, wants_gradients
 from ..design.targets import decay_rate, resolve_target
 from ..validity import COLUMNS as VALIDITY_COLUMNS, NULLABLE as VALIDITY_NULLABLE, resolve_thresholds, validity_measures
 
@@ -533,6 +534,9 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
                 r["decay_rate"] = float(decay_rate(r["rho_max"], omega))
                 r["rho_min"] = float(rmin[a]) if rmin is not None else np.nan
                 r["decay_rate_min"] = float(decay_rate(rmin[a], omega)) if rmin is not None else np.nan
+        for an in sw.analyses:
+            if wants_gradients(sw, an):
+                add_gradients(sw, an, out[an][-len(grp):], nominal, omega, eng_tol)
         logger.info("Omega/pi = %.6g: %d points, %d engine calls", omega / math.pi, len(grp), eng.calls)
     eff = sw.efforts
     n_act = None
@@ -599,7 +603,8 @@ def write_store(store: Path, df: pd.DataFrame) -> None:
     name = hashlib.sha256("\n".join(sorted(df["analysis"] + ":" + df["point_key"])).encode()).hexdigest()[:20]
     path = Path(store) / f"{name}.parquet"
     if not path.exists():
-        write_parquet(df.sort_values(["analysis", "point_key"], kind="stable"), path, allow_null=NULLABLE)
+        df = df.sort_values(["analysis", "point_key"], kind="stable")
+        write_parquet(df, path, allow_null=NULLABLE, null_ok=gradient_null_ok(df))
 
 
 def _order(df: pd.DataFrame, sw: Sweep) -> pd.DataFrame:
@@ -644,7 +649,7 @@ def compute_block(sw: Sweep, point_ids, store: Path | None = None, logger: loggi
     allrows = pd.concat(parts, ignore_index=True)
     for an in ANALYSES:
         if an in sw.analyses:
-            df = allrows[allrows["analysis"] == an].drop(columns=["analysis"])
+            df = finish_gradient_columns(sw, an, allrows[allrows["analysis"] == an].drop(columns=["analysis"]))
             df = df.dropna(axis=1, how="all") if df.empty else df
             results[an] = _order(df, sw)
     results["_computed"] = len(todo)

@@ -46,6 +46,7 @@ from ..models.arms import parameter_path as _param_nominal, set_path as _set  # 
 from ..errors import ConfigError
 from ..design.targets import resolve_target
 from ..validity import resolve_thresholds
+from .gradients import check_gradient_spec
 
 __all__ = ["Axis", "Sweep", "resolve_sweep", "sweep_points", "sweep_blocks", "point_key", "arm_data_at",
            "code_fingerprint", "POINT_LIMIT", "ANALYSES", "column_name"]
@@ -306,6 +307,7 @@ def resolve_sweep(name: str, spec: dict, source: str = "<config>", root=".", che
         raise ConfigError(f"{source}: {where}: {n} points exceed the limit of {POINT_LIMIT} points; set "
                           f"`{where}.allow_large: true` to run it")
     _check_gain_specs(sw, data, where, source)
+    check_gradient_spec(sw, where, source)
     if check:
         _check_domains(sw, data, where, source, arm_path)
     return sw
