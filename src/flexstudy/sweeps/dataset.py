@@ -16,7 +16,7 @@ import pandas as pd
 from ..errors import ConfigError
 
 __all__ = ["read_dataset", "read_files", "remove_stale", "sort_rows", "feasible", "summary_table", "largest_feasible",
-           "sobol_indices"]
+           "sobol_indices", "dgsm_indices"]
 
 
 def read_dataset(path, analysis: str | None = None) -> pd.DataFrame:
@@ -159,4 +159,78 @@ def sobol_indices(df: pd.DataFrame, problem: dict, outputs, resamples: int = 100
             rows.append({"parameter": name, "output": out, "S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
                          "ST": float(res["ST"][j]), "ST_conf": float(res["ST_conf"][j]),
                          "low": float(problem["bounds"][j][0]), "high": float(problem["bounds"][j][1])})
+    return pd.DataFrame(rows)
+
+
+def dgsm_indices(df: pd.DataFrame, problem: dict, derivatives: dict, scales: dict | None = None) -> pd.DataFrame:
+    """Derivative-based global sensitivity measures (DGSM) of a Saltelli sample and their bounds on the total indices.
+
+    For an output :math:`f` and a parameter :math:`x_i` uniform on :math:`[a_i, b_i]`,
+    :math:`\nu_i = E[(\partial f/\partial x_i)^2]` and, by the Poincaré inequality of the uniform
+    distribution (constant :math:`(b_i - a_i)^2/\pi^2`; Sobol' & Kucherenko 2009, Lamboni et al. 2013),
+
+    .. math::
+        S_{T_i} \le \frac{\nu_i\,(b_i - a_i)^2}{\pi^2\,\mathrm{Var} f}.
+
+    :math:`\nu_i` is the mean over every row of the sample (each row of Saltelli's design is a
+    uniform point of the box); :math:`\mathrm{Var} f` is SALib's (the variance over the rows of its
+    matrices A and B), so the bound and SALib's :math:`S_{T_i}` share their denominator.  For a
+    ``log`` axis (:math:`x = a (b/a)^u`, :math:`u` uniform on [0, 1]) the bound is that of :math:`u`,
+    :math:`E[(\partial f/\partial x_i\; x_i \ln(b_i/a_i))^2]/(\pi^2 \mathrm{Var} f)`, and ``dgsm_nu``
+    still :math:`E[(\partial f/\partial x_i)^2]`.
+
+    Parameters
+    ----------
+    df : DataFrame
+        The rows of one analysis of a Saltelli-sampled sweep (``sample_index`` the row of the sample),
+        with the parameters' columns (``problem["names"]``), the outputs and their derivatives.
+    problem : dict
+        SALib's problem (:func:`flexstudy.sweeps.spec.salib_problem`).
+    derivatives : dict
+        ``{output: {parameter: column of the output's derivative}}``.
+    scales : dict, optional
+        ``{parameter: "linear" | "log"}`` (default linear).
+
+    Returns
+    -------
+    DataFrame
+        parameter, output, dgsm_nu (units of the output squared per unit of the parameter squared),
+        dgsm_bound (the bound on the total index, unitless), dgsm_rows (rows averaged).
+
+    Raises
+    ------
+    ConfigError
+        For a sample that is not Saltelli's N (D + 2) rows, or a derivative or output that is not finite.
+    """
+    d = problem["num_vars"]
+    df = df.sort_values("sample_index")
+    n_rows = len(df)
+    idx = df["sample_index"].to_numpy()
+    if n_rows == 0 or n_rows % (d + 2) or not np.array_equal(idx, np.arange(n_rows)):
+        raise ConfigError(f"sensitivity.dgsm: expected the N (D + 2) rows 0..{n_rows - 1} of a Saltelli sample with "
+                          f"D = {d}; got {n_rows} rows")
+    scales = scales or {}
+    ab = (idx % (d + 2) == 0) | (idx % (d + 2) == d + 1)  # SALib's rows of A and B
+    rows = []
+    for out, cols in derivatives.items():
+        y = df[out].to_numpy(dtype=float)
+        if not np.all(np.isfinite(y)):
+            raise ConfigError(f"sensitivity.dgsm: output {out!r} holds non-finite values at {int((~np.isfinite(y)).sum())} "
+                              "sample point(s)")
+        var = float(np.var(y[ab]))
+        if not var > 0:
+            raise ConfigError(f"sensitivity.dgsm: output {out!r} is constant over the sample (no variance to bound)")
+        for j, name in enumerate(problem["names"]):
+            g = df[cols[name]].to_numpy(dtype=float)
+            if not np.all(np.isfinite(g)):
+                raise ConfigError(f"sensitivity.dgsm: column {cols[name]!r} holds {int((~np.isfinite(g)).sum())} "
+                                  "null or non-finite value(s) (see gradient_reason)")
+            lo, hi = (float(v) for v in problem["bounds"][j])
+            if scales.get(name, "linear") == "log":
+                du = g * df[name].to_numpy(dtype=float) * math.log(hi / lo)
+            else:
+                du = g * (hi - lo)
+            nu = float(np.mean(g ** 2))
+            bound = float(np.mean(du ** 2)) / (math.pi ** 2 * var)
+            rows.append({"parameter": name, "output": out, "dgsm_nu": nu, "dgsm_bound": bound, "dgsm_rows": n_rows})
     return pd.DataFrame(rows)

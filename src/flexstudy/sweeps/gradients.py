@@ -45,7 +45,7 @@ import pandas as pd
 from ..errors import ConfigError, FlexStudyError
 
 __all__ = ["GRADIENT_PREFIX", "gradient_axes", "gradient_columns", "wants_gradients", "row_gradients",
-           "add_gradients", "gradient_null_ok", "finish_gradient_columns", "check_gradient_spec"]
+           "add_gradients", "gradient_null_ok", "finish_gradient_columns", "check_gradient_spec", "dgsm_derivatives"]
 
 #: column prefix of the derivative of each output (``<prefix><axis column>``)
 GRADIENT_PREFIX = {"decay_rate": "dsigma_d", "rho_max": "drho_max_d"}
@@ -105,8 +105,15 @@ def check_gradient_spec(sw, where: str, source: str) -> None:
     if bad:
         raise ConfigError(f"{w}: DGSM is defined for the outputs {list(GRADIENT_OUTPUTS)} (their derivatives are "
                           f"columns); got {bad}")
-    if not gradient_axes(sw):
-        raise ConfigError(f"{w}: the sweep has no arm-parameter axis to differentiate along")
+    other = [a.name for a in sw.sampled_axes if a.role != "parameter"]
+    if other:
+        raise ConfigError(f"{w}: every sampled axis needs a derivative column, and only arm-parameter axes have one; "
+                          f"got {other}")
+
+
+def dgsm_derivatives(sw, outputs) -> dict:
+    """``{output: {axis column: derivative column}}`` of the sampled axes (:func:`flexstudy.sweeps.dataset.dgsm_indices`)."""
+    return {o: {a.column: f"{GRADIENT_PREFIX[o]}{a.column}" for a in sw.sampled_axes} for o in outputs}
 
 
 def row_gradients(arm, arm_data: dict, omega: float, gains: dict, axes, values: dict, tol: float) -> dict:

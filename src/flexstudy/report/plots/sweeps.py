@@ -107,7 +107,7 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
 
 def _sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
     """Bars of the first-order (S1) and total (ST) Sobol' indices per parameter, one panel per output,
-    with the confidence half-widths as error bars."""
+    with the confidence half-widths as error bars, and the DGSM bound on ST (``dgsm_bound``) where the table has it."""
     outs = list(dict.fromkeys(table["output"]))
     fig = Figure(figsize=(4.2 * len(outs) + 0.6, 3.4))
     axs = fig.subplots(1, len(outs), squeeze=False)[0]
@@ -116,6 +116,9 @@ def _sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
         x = np.arange(len(t))
         ax.bar(x - 0.18, t["S1"], 0.36, yerr=t["S1_conf"], capsize=2, label="first order S1")
         ax.bar(x + 0.18, t["ST"], 0.36, yerr=t["ST_conf"], capsize=2, label="total ST")
+        if "dgsm_bound" in t.columns:  # the DGSM upper bound on ST (above 1 it says nothing; drawn at 1.1)
+            ax.plot(x + 0.18, np.minimum(t["dgsm_bound"].to_numpy(dtype=float), 1.1), "v", color="k", ms=4,
+                    label="DGSM bound on ST")
         ax.set_xticks(x, [_label(p) for p in t["parameter"]], rotation=30, ha="right", fontsize=7)
         ax.set_title(_label(out), fontsize=9)
         ax.axhline(0.0, color="k", lw=0.6)
