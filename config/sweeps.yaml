@@ -99,7 +99,9 @@ sweeps:
       length: {relative: 0.05}          # l +-5 %
     points: {sample: saltelli, n: 256, seed: 10}
     analyses:
-      evaluate: {paper: single_link_2023, case: 10pi}
+      # gradients: d sigma / d p and d |rho|max / d p of every axis at every point (docs/sweeps.md), for DGSM
+      evaluate: {paper: single_link_2023, case: 10pi, gradients: true}
     efforts: {enabled: false}
-    sensitivity: {analysis: evaluate, outputs: [rho_max, decay_rate]}
+    # dgsm: derivative-based global sensitivity measures and their bounds on the total indices, beside them
+    sensitivity: {analysis: evaluate, outputs: [rho_max, decay_rate], dgsm: true}
     block: {sample: 1792}

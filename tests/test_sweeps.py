@@ -146,6 +146,10 @@ def grid():
     spec = _spec()
     spec["analyses"]["fastest"] = {"box": copy.deepcopy(BOX), "reference": dict(REF), "candidates": 4, "starts": 1,
                                    "xtol": 0.1}
+    # the gradient columns of every analysis are a function of the point too (tests/test_sweep_gradients.py)
+    for an in ("design", "fastest"):
+        spec["analyses"][an]["gradients"] = True
+    spec["analyses"]["evaluate"] = {"gains": dict(REF), "gradients": True}
     sw = resolve_sweep("s", spec)
     pts = sweep_points(sw)
     return sw, pts, compute_points(sw, pts)
