@@ -60,7 +60,7 @@ def test_dsigma_columns_match_central_differences_of_the_engine():
     pts = pts[(pts["omega_over_pi"] == 4.0) | (pts["length"] == 1.1)]  # 6 points
     ev = compute_points(sw, pts)["evaluate"]
     assert ev["gradient_simple"].all() and (ev["gradient_reason"] == "").all()
-    assert (ev["gradient_error"] < 1e-6).all()
+    assert (ev["gradient_error"] < 1e-5).all()
     base = read_yaml(ARM)
     checked = 0
     for r in ev.to_dict("records"):

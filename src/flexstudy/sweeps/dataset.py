@@ -163,7 +163,7 @@ def sobol_indices(df: pd.DataFrame, problem: dict, outputs, resamples: int = 100
 
 
 def dgsm_indices(df: pd.DataFrame, problem: dict, derivatives: dict, scales: dict | None = None) -> pd.DataFrame:
-    """Derivative-based global sensitivity measures (DGSM) of a Saltelli sample and their bounds on the total indices.
+    r"""Derivative-based global sensitivity measures (DGSM) of a Saltelli sample and their bounds on the total indices.
 
     For an output :math:`f` and a parameter :math:`x_i` uniform on :math:`[a_i, b_i]`,
     :math:`\nu_i = E[(\partial f/\partial x_i)^2]` and, by the Poincaré inequality of the uniform
