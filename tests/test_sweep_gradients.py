@@ -97,14 +97,14 @@ def test_a_chain_axis_gets_its_column():
     assert "dsigma_dchain_1_body_length" in r.index
     data = read_yaml(arm)
     h = 1e-3 * 0.5
-    f = []
-    for k in (-1, 1):
+    f = {}
+    for k in (-2, -1, 1, 2):
         d = copy.deepcopy(data)
         d["chain"][1]["body"]["length"] = 0.5 + k * h
-        f.append(_sigma(d, math.pi, gains))
-    fd = (f[1] - f[0]) / (2 * h)  # second order: h^2 |sigma'''| ~ 1e-7 relative here
-    if r["gradient_simple"]:
-        assert abs(r["dsigma_dchain_1_body_length"] - fd) <= 1e-4 * abs(fd)
+        f[k] = _sigma(d, math.pi, gains)
+    fd = (f[-2] - 8 * f[-1] + 8 * f[1] - f[2]) / (12 * h)
+    assert r["gradient_simple"] and r["gradient_reason"] == ""
+    assert abs(r["dsigma_dchain_1_body_length"] - fd) <= 1e-5 * abs(fd)
 
 
 def test_gradients_are_opt_in_and_only_for_parameter_axes():
