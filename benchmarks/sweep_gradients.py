@@ -24,6 +24,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,7 +58,7 @@ def main() -> None:
     pts = sweep_points(sw_on)
     if args.omega_over_pi is not None:
         pts = pts[pts["omega_over_pi"] == args.omega_over_pi]
-    else:
+    elif not args.dgsm:  # the first block; DGSM takes the whole sample
         ids = next(iter(sweep_blocks(sw_on, pts).values()))
         pts = pts[pts["point_id"].isin(set(ids))]
     pts = pts.drop(columns=[c for c in pts.columns if c.startswith("tile_")])
@@ -86,6 +87,15 @@ def main() -> None:
                           {a.column: a.scale for a in sw_on.sampled_axes})
         tab = tab.merge(dg, on=["parameter", "output"])
         tab["bound_minus_ST"] = tab["dgsm_bound"] - tab["ST"]
+        # the same bound from the N rows of SALib's matrix A alone (a plain uniform sample: 1/(D + 2) of the gradients)
+        d = prob["num_vars"]
+        a_rows = df.sort_values("sample_index").iloc[::d + 2]
+        ab = df.sort_values("sample_index")["sample_index"].to_numpy() % (d + 2)
+        y_ab = {o: df.sort_values("sample_index")[o].to_numpy()[(ab == 0) | (ab == d + 1)] for o in spec["outputs"]}
+        der = dgsm_derivatives(sw_on, spec["outputs"])
+        tab["dgsm_bound_A"] = [float(np.mean((a_rows[der[o][p]].to_numpy() * (hi - lo)) ** 2))
+                               / (np.pi ** 2 * np.var(y_ab[o]))
+                               for p, o, lo, hi in zip(tab["parameter"], tab["output"], tab["low"], tab["high"])]
         print(tab.to_markdown(index=False, floatfmt=".4g"))
 
 

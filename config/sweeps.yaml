@@ -18,6 +18,8 @@ sweeps:
       design:
         reference: {kp1: 20.0, kd1: 6.0}             # the design is the gain set on the target nearest to this (in ln k)
         box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
+        # d sigma / d length and d sigma / d payload_mass at the designed gains (docs/sweeps.md): 1.2-1.3 x a block's cost
+        gradients: true
       fastest:
         box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
         reference: {kp1: 20.0, kd1: 6.0}
@@ -87,7 +89,7 @@ sweeps:
         caption: "Largest link-2 payload (kg) meeting rho_d = 0.5, per link-2 length and Omega"
 
   # (c) which uncertain parameters matter most for the stability of the paper's 10 pi design: Sobol'
-  # indices from Saltelli's design, N = 256 (256 x 7 = 1792 arms)
+  # indices from Saltelli's design, N = 256 (256 x 7 = 1792 arms), and DGSM from the exact gradients beside them
   single_link_10pi_sensitivity:
     arm: config/arms/single_link_stiffened.yaml
     omega_over_pi: 10
@@ -104,4 +106,5 @@ sweeps:
     efforts: {enabled: false}
     # dgsm: derivative-based global sensitivity measures and their bounds on the total indices, beside them
     sensitivity: {analysis: evaluate, outputs: [rho_max, decay_rate], dgsm: true}
-    block: {sample: 1792}
+    # four blocks of 448 points: with the gradients a point costs ~20 x its evaluation, so -j2 runs two at once
+    block: {sample: 448}
