@@ -132,3 +132,25 @@ def test_a_killed_sweep_resumes_and_loses_nothing(runs, tmp_path):
     for f, b in finished.items():
         assert f.read_bytes() == b, f
     assert _dataset_bytes(work)[1] == _dataset_bytes(runs["whole_j2"])[1]
+
+
+def test_sensitivity_with_dgsm_writes_the_bounds_beside_the_indices(tmp_path):
+    """A Saltelli sweep with gradients and `dgsm: true`: the table has the DGSM columns beside the Sobol' indices."""
+    cfg = {"sweeps": {"salt": {
+        "arm": str(ROOT / "config" / "arms" / "single_link.yaml"), "omega_over_pi": 4.0,
+        "axes": {"length": {"relative": 0.05}, "payload_mass": {"range": [0.0, 0.2]}},
+        "points": {"sample": "saltelli", "n": 8, "seed": 1},
+        "analyses": {"evaluate": {"gains": {"kp1": 20.0, "kd1": 6.0}, "gradients": True}},
+        "efforts": {"enabled": False}, "block": {"sample": 16},
+        "sensitivity": {"analysis": "evaluate", "outputs": ["rho_max", "decay_rate"], "dgsm": True,
+                        "resamples": 50}}}}
+    path = tmp_path / "salt.yaml"
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    work = tmp_path / "work"
+    _run(work, path, "-j2")
+    tab = pq.read_table(work / "results" / "sweep_tables" / "salt" / "sensitivity.parquet").to_pandas()
+    assert len(tab) == 4 and {"S1", "ST", "dgsm_nu", "dgsm_bound"} <= set(tab.columns)
+    assert (tab["dgsm_bound"] > 0).all()
+    assert "DGSM" in (work / "results" / "sweep_tables" / "salt" / "sensitivity.md").read_text()
+    df = read_dataset(work / "results" / "sweeps" / "salt")
+    assert len(df) == 32 and df["dsigma_dlength"].notna().all() and (df["gradient_reason"] == "").all()

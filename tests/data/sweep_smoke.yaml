@@ -11,6 +11,7 @@ sweeps:
       design:
         reference: {kp1: 20.0, kd1: 6.0}
         box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
+        gradients: true   # the gradient columns too are byte-identical across block sizes and job counts
       fastest:
         box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
         reference: {kp1: 20.0, kd1: 6.0}
