@@ -292,3 +292,17 @@ def test_dgsm_bounds_the_total_indices_of_the_example(example_c):
     # the derivative of sigma and of |rho|max give the same ranking
     r = tab.pivot(index="parameter", columns="output", values="dgsm_bound")
     assert list(r["rho_max"].sort_values().index) == list(r["decay_rate"].sort_values().index)
+
+
+def test_the_dataset_reads_as_one_table_when_only_some_analyses_have_gradients(tmp_path):
+    """pyarrow.dataset takes the first file's columns unless told otherwise: the reader unifies them."""
+    from flexstudy.io import write_parquet
+    from flexstudy.sweeps.dataset import read_dataset, read_files
+
+    write_parquet(pd.DataFrame({"point_id": ["a", "b"], "x": [1.0, 2.0]}), tmp_path / "analysis=design" / "b.parquet")
+    write_parquet(pd.DataFrame({"point_id": ["a", "b"], "x": [1.0, 2.0], "dsigma_dx": [0.5, 0.25],
+                                "gradient_simple": [True, False]}), tmp_path / "analysis=fastest" / "b.parquet")
+    for df in (read_dataset(tmp_path), read_files(tmp_path, sorted(tmp_path.glob("analysis=*/*.parquet")))):
+        f = df[df["analysis"] == "fastest"]
+        assert f["dsigma_dx"].tolist() == [0.5, 0.25] and f["gradient_simple"].tolist() == [True, False]
+        assert df[df["analysis"] == "design"]["dsigma_dx"].isna().all()

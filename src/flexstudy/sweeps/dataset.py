@@ -19,11 +19,23 @@ __all__ = ["read_dataset", "read_files", "remove_stale", "sort_rows", "feasible"
            "sobol_indices", "dgsm_indices"]
 
 
+def _unified(dset):
+    """The dataset with the union of its files' columns (an analysis with gradient columns beside one without:
+    ``pyarrow.dataset`` would otherwise take the first file's columns only); the others' cells are null."""
+    import pyarrow as pa
+
+    frags = list(dset.get_fragments())
+    if len(frags) < 2:
+        return dset
+    schema = pa.unify_schemas([dset.schema] + [f.physical_schema for f in frags])
+    return dset.replace_schema(schema)
+
+
 def read_dataset(path, analysis: str | None = None) -> pd.DataFrame:
     """The sweep dataset at ``path`` as one DataFrame (``analysis`` a column), rows in a canonical order."""
     import pyarrow.dataset as ds
 
-    dset = ds.dataset(str(path), format="parquet", partitioning="hive")
+    dset = _unified(ds.dataset(str(path), format="parquet", partitioning="hive"))
     flt = (ds.field("analysis") == analysis) if analysis else None
     df = dset.to_table(filter=flt).to_pandas()
     if "analysis" in df:
@@ -35,7 +47,8 @@ def read_files(base, files) -> pd.DataFrame:
     """The rows of the given files of the dataset at ``base`` (``analysis`` from the hive path), canonical order."""
     import pyarrow.dataset as ds
 
-    dset = ds.dataset([str(f) for f in files], format="parquet", partitioning="hive", partition_base_dir=str(base))
+    dset = _unified(ds.dataset([str(f) for f in files], format="parquet", partitioning="hive",
+                               partition_base_dir=str(base)))
     df = dset.to_table().to_pandas()
     df["analysis"] = df["analysis"].astype(str)
     return sort_rows(df)
