@@ -21,9 +21,8 @@ columns are the gradient of :math:`\\sigma`; where several distinct multipliers 
 :math:`|\\rho|_{\\max}` (within :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL`), :math:`\\sigma`
 is not differentiable and the columns hold the gradient of one of them (one element of the
 active set).  ``gradient_error`` is the largest over the axes of the Richardson error estimate
-of :math:`\\partial|\\rho|_{\\max}/\\partial p` relative to :math:`\\max(|\\partial|\\rho|_{\\max}/\\partial p|,
-\\mathrm{tol}\\,\\max(1, |\\rho|_{\\max})/|p|)` (the derivative, or the value's own resolution over a
-relative change of the parameter where the derivative is smaller).
+of :math:`\\partial|\\rho|_{\\max}/\\partial p` relative to the derivative itself (the same relative
+error as that of :math:`\\partial\\sigma/\\partial p`; 0 where the estimate is 0).
 
 Where no gradient is computed the numeric columns are null, ``gradient_simple`` is false and
 ``gradient_reason`` says why (a design that did not converge, a fastest decay below the engine's
@@ -155,9 +154,9 @@ def row_gradients(arm, arm_data: dict, omega: float, gains: dict, axes, values: 
     if not (np.isfinite(rho) and rho > 0 and np.all(np.isfinite(grad))):
         return empty_gradients(axes, f"no gradient: |rho|max = {rho:.6g} or its derivatives are not finite")
     period = 2.0 * math.pi / float(omega)
-    p = np.array([float(values[a.column]) for a in axes])
-    floor = tol * max(1.0, rho) / np.maximum(np.abs(p), 1e-12)
-    rel = float(np.max(err / np.maximum(np.abs(grad), floor)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(err > 0, err / np.maximum(np.abs(grad), np.finfo(float).tiny), 0.0)
+    rel = float(np.max(np.minimum(rel, np.finfo(float).max)))
     out = {}
     for a, d in zip(axes, grad):
         out[f"{GRADIENT_PREFIX['decay_rate']}{a.column}"] = float(d / (rho * period))
