@@ -237,8 +237,8 @@ def test_dgsm_of_a_linear_function_is_exact():
     t = dgsm_indices(df, prob, deriv, {"x3": "log"}).set_index("parameter")
     du = c[2] * df["x3"].to_numpy() * math.log(1.5)
     assert t.loc["x3", "dgsm_nu"] == pytest.approx(c[2] ** 2, rel=1e-15)
-    assert t.loc["x3", "dgsm_bound"] == pytest.approx(np.mean(du ** 2) / (math.pi ** 2 * np.var(df["y"].to_numpy()[ab])),
-                                                      rel=1e-12)
+    var = np.var(df["y"].to_numpy()[ab])
+    assert t.loc["x3", "dgsm_bound"] == pytest.approx(np.mean(du ** 2) / (math.pi ** 2 * var), rel=1e-12)
 
 
 def test_dgsm_of_the_ishigami_function():

@@ -27,6 +27,7 @@ res = compute_block(sw, list(sm.params.points), store=store, logger=log)
 meta = {"sweep": sw.name, "block": sm.wildcards.block, "points": len(sm.params.points), "computed": res["_computed"],
         "settings": sm.params.settings}
 for an, path in zip(sw.analyses, sm.output):
-    write_parquet(res[an], path, metadata={**meta, "analysis": an}, allow_null=NULLABLE, null_ok=gradient_null_ok(res[an]))
+    write_parquet(res[an], path, metadata={**meta, "analysis": an}, allow_null=NULLABLE,
+                  null_ok=gradient_null_ok(res[an]))
 log.info("block %s: %d points (%d computed, %d from the store) in %.2f s", sm.wildcards.block, len(sm.params.points),
          res["_computed"], len(sm.params.points) - res["_computed"], time.perf_counter() - t0)

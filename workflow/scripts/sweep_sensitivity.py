@@ -24,8 +24,9 @@ if spec.get("dgsm"):
     note = (f"; DGSM: dgsm_nu = E[(df/dx)^2] over the {len(df)} rows ({simple} with a simple top multiplier), "
             "dgsm_bound = dgsm_nu (b - a)^2 / (pi^2 Var f) >= ST")
 write_parquet(tab, sm.output.table, metadata={"sweep": sw.name, "sensitivity": spec, "base_samples": sw.sample_n})
+conf = spec.get("confidence", 0.95)
 write_text(f"Sobol' indices of {', '.join(spec['outputs'])} ({spec['analysis']}, Saltelli N = {sw.sample_n}, "
-           f"{len(df)} evaluations; conf: half-width of the {spec.get('confidence', 0.95):g} bootstrap interval{note})\n\n"
+           f"{len(df)} evaluations; conf: half-width of the {conf:g} bootstrap interval{note})\n\n"
            + tab.to_markdown(index=False, floatfmt=".4g") + "\n", sm.output.markdown)
 save(fig_sensitivity(tab, title=f"{sw.name}: Sobol' indices (Saltelli N = {sw.sample_n})"), sm.output.figure)
 log.info("Sobol' indices:\n%s", tab.to_string())

@@ -228,8 +228,8 @@ def dgsm_indices(df: pd.DataFrame, problem: dict, derivatives: dict, scales: dic
     for out, cols in derivatives.items():
         y = df[out].to_numpy(dtype=float)
         if not np.all(np.isfinite(y)):
-            raise ConfigError(f"sensitivity.dgsm: output {out!r} holds non-finite values at {int((~np.isfinite(y)).sum())} "
-                              "sample point(s)")
+            raise ConfigError(f"sensitivity.dgsm: output {out!r} holds non-finite values at "
+                              f"{int((~np.isfinite(y)).sum())} sample point(s)")
         var = float(np.var(y[ab]))
         if not var > 0:
             raise ConfigError(f"sensitivity.dgsm: output {out!r} is constant over the sample (no variance to bound)")

@@ -111,7 +111,8 @@ def check_gradient_spec(sw, where: str, source: str) -> None:
 
 
 def dgsm_derivatives(sw, outputs) -> dict:
-    """``{output: {axis column: derivative column}}`` of the sampled axes (:func:`flexstudy.sweeps.dataset.dgsm_indices`)."""
+    """``{output: {axis column: derivative column}}`` of the sampled axes
+    (:func:`flexstudy.sweeps.dataset.dgsm_indices`)."""
     return {o: {a.column: f"{GRADIENT_PREFIX[o]}{a.column}" for a in sw.sampled_axes} for o in outputs}
 
 
