@@ -60,6 +60,10 @@ def runs(tmp_path_factory):
 def test_dataset_is_byte_identical_for_block_sizes_and_job_counts(runs):
     df, ref = _dataset_bytes(runs["whole_j2"])
     assert len(df) == 8 and set(df["analysis"]) == {"design", "fastest"}
+    # the smoke sweep's design has gradients on: its columns are in the byte-identical comparison too
+    des = df[df["analysis"] == "design"]
+    assert des["dsigma_dlength"].notna().all() and des["gradient_simple"].astype(bool).all()
+    assert df[df["analysis"] == "fastest"]["dsigma_dlength"].isna().all()
     assert len(list((runs["tiles_j1"] / "results" / "sweeps" / "smoke").glob("analysis=design/*.parquet"))) == 2
     for name in ("tiles_j1", "tiles_j2"):
         assert _dataset_bytes(runs[name])[1] == ref, name
