@@ -117,8 +117,8 @@ def _sensitivity(table: pd.DataFrame, title: str = "") -> Figure:
         ax.bar(x - 0.18, t["S1"], 0.36, yerr=t["S1_conf"], capsize=2, label="first order S1")
         ax.bar(x + 0.18, t["ST"], 0.36, yerr=t["ST_conf"], capsize=2, label="total ST")
         if "dgsm_bound" in t.columns:  # the DGSM upper bound on ST (above 1 it says nothing; drawn at 1.1)
-            ax.plot(x + 0.18, np.minimum(t["dgsm_bound"].to_numpy(dtype=float), 1.1), "v", color="k", ms=4,
-                    label="DGSM bound on ST")
+            ax.plot(x + 0.30, np.minimum(t["dgsm_bound"].to_numpy(dtype=float), 1.1), "v", color="C3", ms=5,
+                    label="DGSM bound on ST (at 1.1 if above)")
         ax.set_xticks(x, [_label(p) for p in t["parameter"]], rotation=30, ha="right", fontsize=7)
         ax.set_title(_label(out), fontsize=9)
         ax.axhline(0.0, color="k", lw=0.6)
