@@ -60,6 +60,10 @@ def runs(tmp_path_factory):
 def test_dataset_is_byte_identical_for_block_sizes_and_job_counts(runs):
     df, ref = _dataset_bytes(runs["whole_j2"])
     assert len(df) == 8 and set(df["analysis"]) == {"design", "fastest"}
+    # the smoke sweep's design has gradients on: its columns are in the byte-identical comparison too
+    des = df[df["analysis"] == "design"]
+    assert des["dsigma_dlength"].notna().all() and des["gradient_simple"].astype(bool).all()
+    assert df[df["analysis"] == "fastest"]["dsigma_dlength"].isna().all()
     assert len(list((runs["tiles_j1"] / "results" / "sweeps" / "smoke").glob("analysis=design/*.parquet"))) == 2
     for name in ("tiles_j1", "tiles_j2"):
         assert _dataset_bytes(runs[name])[1] == ref, name
@@ -132,3 +136,25 @@ def test_a_killed_sweep_resumes_and_loses_nothing(runs, tmp_path):
     for f, b in finished.items():
         assert f.read_bytes() == b, f
     assert _dataset_bytes(work)[1] == _dataset_bytes(runs["whole_j2"])[1]
+
+
+def test_sensitivity_with_dgsm_writes_the_bounds_beside_the_indices(tmp_path):
+    """A Saltelli sweep with gradients and `dgsm: true`: the table has the DGSM columns beside the Sobol' indices."""
+    cfg = {"sweeps": {"salt": {
+        "arm": str(ROOT / "config" / "arms" / "single_link.yaml"), "omega_over_pi": 4.0,
+        "axes": {"length": {"relative": 0.05}, "payload_mass": {"range": [0.0, 0.2]}},
+        "points": {"sample": "saltelli", "n": 8, "seed": 1},
+        "analyses": {"evaluate": {"gains": {"kp1": 20.0, "kd1": 6.0}, "gradients": True}},
+        "efforts": {"enabled": False}, "block": {"sample": 16},
+        "sensitivity": {"analysis": "evaluate", "outputs": ["rho_max", "decay_rate"], "dgsm": True,
+                        "resamples": 50}}}}
+    path = tmp_path / "salt.yaml"
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    work = tmp_path / "work"
+    _run(work, path, "-j2")
+    tab = pq.read_table(work / "results" / "sweep_tables" / "salt" / "sensitivity.parquet").to_pandas()
+    assert len(tab) == 4 and {"S1", "ST", "dgsm_nu", "dgsm_bound"} <= set(tab.columns)
+    assert (tab["dgsm_bound"] > 0).all()
+    assert "DGSM" in (work / "results" / "sweep_tables" / "salt" / "sensitivity.md").read_text()
+    df = read_dataset(work / "results" / "sweeps" / "salt")
+    assert len(df) == 32 and df["dsigma_dlength"].notna().all() and (df["gradient_reason"] == "").all()
