@@ -162,3 +162,32 @@ def test_nearest_converges_on_the_four_gain_chain_and_is_nearer_than_the_scaled_
         assert np.all(np.abs(near["rho"] - 0.5) <= spec["tol"])
         ok = scale["converged"]
         assert np.all(near["distance"][ok] <= scale["distance"][ok] + 1e-6)
+
+
+def test_gain_sensitivity_of_a_batch_of_arms_equals_each_arm_alone():
+    """The batched gradient (several arms in one batch, flexstudy.engine.sensitivity.gain_sensitivity) against
+    rho_sensitivity of each arm alone (its affine single-arm path), and against central differences."""
+    from flexstudy.engine.sensitivity import gain_sensitivity, rho_sensitivity
+
+    sw = _sweep("single_link_length_payload")
+    arms, data = [], []
+    for length, payload in ((0.7, 0.1), (1.1, 0.4), (0.9, 0.0)):
+        d = copy.deepcopy(sw.arm_data)
+        d["parameters"].update(length=length, payload_mass=payload)
+        arms.append(arm_from_dict(d, "x"))
+        data.append(d)
+    K = np.array([[20.0, 6.0], [150.0, 2.0], [3.0, 40.0]])
+    omega = 6 * math.pi
+    s = gain_sensitivity(arms, omega, np.arange(3), K, ["kp1", "kd1"], tol=1e-11)
+    for b in range(3):
+        one = rho_sensitivity(arms[b], omega, {"kp1": K[b:b + 1, 0], "kd1": K[b:b + 1, 1]}, ["kp1", "kd1"], tol=1e-11)
+        assert s.rho_max[b] == pytest.approx(one.rho_max[0], rel=1e-9)
+        assert s.gradient[b] == pytest.approx(one.gradient[0], rel=1e-6)
+        for j in range(2):
+            h = 1e-4 * K[b, j]
+            up, dn = K[b].copy(), K[b].copy()
+            up[j] += h
+            dn[j] -= h
+            r = floquet(arms[b], omega, {"kp1": np.array([up[0], dn[0]]), "kd1": np.array([up[1], dn[1]])},
+                        tol=1e-12).rho_max
+            assert s.gradient[b, j] == pytest.approx((r[0] - r[1]) / (2 * h), rel=1e-5)

@@ -8,6 +8,7 @@ studies:
       levels: {kp1: [1.0, 5.0, 25.0], kd1: [0.5, 7.0, 26.0]}
     cases:
       2pi: {omega_over_pi: 2, rho_d: 0.3}
+    orbits: {enabled: false}  # as in smoke.yaml
     tables:
       smoke_sl_modal: {kind: modal_constants}
       smoke_sl_first: {kind: first_iteration, case: 2pi}
