@@ -157,3 +157,20 @@ def _linear_table(arm, omega, gains):
 def test_bad_arguments_are_rejected(kw, needle):
     with pytest.raises(ConfigError, match=needle):
         periodic_orbit(SL, 10 * np.pi, TABLE_VI["10pi"], **kw)
+
+
+def test_orbit_carries_the_models_validity():
+    """The paper's 12 pi design: the orbit's peak tip deflection over the link length, from the orbit's own
+    tip path (w_E of orbit_peaks) and from the validity measures (the sections' tip mode shapes), agree and
+    exceed the 10 % of the default thresholds: the row and its paths say it lies outside the model."""
+    omega = 12 * np.pi
+    summary, paths = orbit_case(SL, omega, TABLE_VI["12pi"], _linear_table(SL, omega, TABLE_VI["12pi"]), "sl", "12pi")
+    r = summary.iloc[0]
+    tip = np.abs(paths.loc[paths["response"] == "orbit", "w_E"].to_numpy(float)).max()
+    assert r["peak_deflection_ratio"] == pytest.approx(tip / SL.params["length"], rel=1e-9)
+    assert not bool(r["valid"]) and "deflection" in r["invalid_reason"]
+    assert not paths["valid"].any() and (paths["invalid_reason"] == r["invalid_reason"]).all()
+    # a looser threshold makes it valid: the flag follows the stated thresholds
+    summary, _ = orbit_case(SL, omega, TABLE_VI["12pi"], _linear_table(SL, omega, TABLE_VI["12pi"]), "sl", "12pi",
+                            validity={"deflection_ratio": 0.5})
+    assert bool(summary["valid"].iloc[0])

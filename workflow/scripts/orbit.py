@@ -4,6 +4,7 @@ from flexstudy import load_arm
 from flexstudy.design.study import gains_from_table
 from flexstudy.io import read_parquet, setup_logging, write_parquet
 from flexstudy.response.orbits import orbit_case
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
@@ -11,8 +12,10 @@ arm = load_arm(sm.input.arm)
 c = sm.params.case
 gains = gains_from_table(read_parquet(sm.input.gains), arm.gain_names)
 summary, paths = orbit_case(arm, c["omega"], gains, read_parquet(sm.input.periodic), sm.wildcards.study, c["case"],
-                            dict(sm.params.orbits), logger=log)
+                            dict(sm.params.orbits), logger=log, validity=sm.config.get("validity"))
 meta = {"arm": arm.name, "case": c["case"], "units": {"omega": "rad/s", "sigma": "1/s", "peak_deflection_m": "m",
                                                        **{f"peak_tau{j + 1}": u for j, u in enumerate(arm.force_units)}}}
-write_parquet(summary, sm.output.orbit, metadata=meta)
+# multiplier_error / x0_error are null where the orbit did not converge (`reason` says why)
+write_parquet(summary, sm.output.orbit, metadata=meta,
+              allow_null=("multiplier_error", "x0_error", *VALIDITY_NULLABLE))
 write_parquet(paths, sm.output.paths, metadata={"arm": arm.name, "case": c["case"], "units": {"t": "s", "w_E": "m"}})

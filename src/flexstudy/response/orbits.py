@@ -703,7 +703,8 @@ def orbit_peaks(arm, field: OrbitField, orbit: PeriodicOrbit) -> dict:
     return out, w, tau
 
 
-def orbit_table(arm, omega: float, gains: dict | None, study: str = "", case: str = "", **kw):
+def orbit_table(arm, omega: float, gains: dict | None, study: str = "", case: str = "", validity: dict | None = None,
+                **kw):
     """One case's orbit as tidy tables.
 
     Parameters
@@ -715,6 +716,10 @@ def orbit_table(arm, omega: float, gains: dict | None, study: str = "", case: st
         One gain set.
     study, case : str
         Identifiers written into the rows.
+    validity : dict, optional
+        Thresholds of the model's validity (:func:`flexstudy.validity.resolve_thresholds`; default
+        its defaults): the orbit's own elastic coordinates are judged (a converged orbit), else
+        :math:`K_{ee}(t)` alone.
     **kw
         Passed on to :func:`periodic_orbit`.
 
@@ -725,8 +730,9 @@ def orbit_table(arm, omega: float, gains: dict | None, study: str = "", case: st
         ``study``, ``case``, ``omega`` (rad/s), ``omega_over_pi``, ``mu_max``, ``sigma`` (1/s),
         ``rho_max_linear``, ``rho_diff`` (mu_max - rho_max_linear), ``residual``,
         ``converged``, ``reason``, ``method``, ``iterations``, ``steps``, ``multiplier_error``,
-        ``x0_error``, ``liouville_residual``, ``peak_deflection_m``, ``peak_tau<j>`` and the
-        orbit's initial state ``x0_<i>`` (i = 1..2n, [y; dy]).
+        ``x0_error``, ``liouville_residual``, ``peak_deflection_m``, ``peak_tau<j>``, the validity
+        columns of :data:`flexstudy.validity.COLUMNS` of the orbit and its initial state ``x0_<i>``
+        (i = 1..2n, [y; dy]).
     trajectory : DataFrame
         ``t`` (s), ``y1..yn``, ``dy1..dyn``, ``w_E`` (tip deflection, m), ``tau1..tauA``.
     orbit : PeriodicOrbit
@@ -746,6 +752,11 @@ def orbit_table(arm, omega: float, gains: dict | None, study: str = "", case: st
              # null (not inf) where no estimate exists: the orbit did not converge (`reason` says why)
              "multiplier_error": orbit.multiplier_error if np.isfinite(orbit.multiplier_error) else np.nan,
              "x0_error": orbit.x0_error if np.isfinite(orbit.x0_error) else np.nan, "liouville_residual": orbit.liouville_residual, **peaks}
+    from ..validity import COLUMNS as VALIDITY_COLUMNS, resolve_thresholds, validity_measures
+
+    elastic = orbit.states[:, arm.n_actuated:n] if orbit.converged and np.all(np.isfinite(orbit.states)) else None
+    v = validity_measures(arm, orbit.omega, elastic, resolve_thresholds(validity))
+    const.update({k: (np.nan if v[k] is None else v[k]) for k in VALIDITY_COLUMNS})
     for i in range(m):
         const[f"x0_{i + 1}"] = float(orbit.x0[i])
     for k, v in const.items():
@@ -770,7 +781,8 @@ def orbit_summary(tables) -> pd.DataFrame:
     DataFrame
         ``study``, ``case``, ``omega_over_pi``, ``rho_max_linear``, ``mu_max``, ``rho_diff``,
         ``rel_diff`` (rho_diff / rho_max_linear), ``sigma``, ``peak_deflection_m``, ``residual``,
-        ``multiplier_error``, ``liouville_residual``, ``converged``, ``method``.
+        ``multiplier_error``, ``liouville_residual``, ``converged``, ``method``, and of the orbit's
+        validity ``peak_deflection_ratio``, ``k_ee_min``, ``valid``, ``invalid_reason``.
     """
     rows = []
     for df in tables:
@@ -781,7 +793,9 @@ def orbit_summary(tables) -> pd.DataFrame:
                      "sigma": float(r["sigma"]), "peak_deflection_m": float(r["peak_deflection_m"]),
                      "residual": float(r["residual"]), "multiplier_error": float(r["multiplier_error"]),
                      "liouville_residual": float(r["liouville_residual"]), "converged": bool(r["converged"]),
-                     "method": str(r["method"])})
+                     "method": str(r["method"]), "peak_deflection_ratio": float(r["peak_deflection_ratio"]),
+                     "k_ee_min": float(r["k_ee_min"]), "valid": bool(r["valid"]),
+                     "invalid_reason": str(r["invalid_reason"])})
     return pd.DataFrame(rows)
 
 
@@ -795,7 +809,7 @@ def orbit_settings(study: dict) -> dict:
 
 
 def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: str, case: str,
-               settings: dict | None = None, logger: logging.Logger | None = None):
+               settings: dict | None = None, logger: logging.Logger | None = None, validity: dict | None = None):
     """The orbit of one design case, with its deflection beside the linear periodic response's.
 
     Parameters
@@ -810,6 +824,8 @@ def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: st
     study, case : str
     settings : dict, optional
         :func:`orbit_settings` of the study.
+    validity : dict, optional
+        The validity thresholds (:func:`orbit_table`).
 
     Returns
     -------
@@ -821,7 +837,8 @@ def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: st
     """
     s = {k: v for k, v in (settings or orbit_settings({})).items() if k != "enabled"}
     rho = float(periodic["rho_max"].iloc[0]) if "rho_max" in periodic else None
-    summary, traj, _ = orbit_table(arm, omega, gains, study=study, case=case, rho_linear=rho, logger=logger, **s)
+    summary, traj, _ = orbit_table(arm, omega, gains, study=study, case=case, rho_linear=rho, logger=logger,
+                                   validity=validity, **s)
     n = arm.n
     ycols = [f"y{i + 1}" for i in range(n)]
     missing = [c for c in ["t"] + ycols if c not in periodic.columns]
@@ -834,4 +851,5 @@ def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: st
     orb.insert(0, "response", "orbit")
     paths = pd.concat([orb, lin[orb.columns]], ignore_index=True)
     paths["study"], paths["case"], paths["omega_over_pi"] = study, case, omega / np.pi
+    paths["valid"], paths["invalid_reason"] = bool(summary["valid"].iloc[0]), str(summary["invalid_reason"].iloc[0])
     return summary, paths

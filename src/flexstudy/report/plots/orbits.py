@@ -24,7 +24,8 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
     ----------
     paths : DataFrame
         :func:`flexstudy.response.orbits.orbit_case` paths of one or more cases (``case``,
-        ``response``, ``t``, ``w_E``, ``omega_over_pi``).
+        ``response``, ``t``, ``w_E``, ``omega_over_pi``; with ``valid`` false, the panel is shaded and
+        its title names the reason: the case lies outside the model's validity).
     summary : DataFrame, optional
         The table "linearized vs orbit" (``case``, ``rho_max_linear``, ``mu_max``) for the panel titles.
     title : str, optional
@@ -51,14 +52,22 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
             head = f"Ω = {float(d['omega_over_pi'].iloc[0]):g}π rad/s"
             if cid in rho:
                 head += f": |ρ|max {rho[cid][0]:.4f} linear, {rho[cid][1]:.4f} orbit"
-            ax.set_title(head, fontsize="small")
+            if "valid" in d.columns and not bool(d["valid"].iloc[0]):
+                # a case outside the model's validity is marked, never drawn as if it held
+                import textwrap
+
+                head += "\n" + textwrap.fill(f"outside the model: {d['invalid_reason'].iloc[0]}", 46)
+                ax.set_facecolor("0.93")
+                ax.set_title(head, fontsize="small", color="firebrick")
+            else:
+                ax.set_title(head, fontsize="small")
             ax.set_xlabel("t / T")
             ax.set_ylabel("w_E (mm)")
         for ax in axes[len(cases):]:
             ax.set_visible(False)
-        L.legend(fig, [L.proxy(ORBIT), L.proxy(LINEAR)])
         L.suptitle(fig, title, "Tip deflection: nonlinear orbit vs linear periodic response")
-        fig.tight_layout(rect=(0, 0, 1, 0.9))
+        fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+        fig.legend(handles=[L.proxy(ORBIT), L.proxy(LINEAR)], loc="lower center", ncols=2)
     return fig
 
 
