@@ -72,7 +72,7 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
 
 
 def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: str | None = None,
-                     parameter_label: str = "Ω/π") -> Figure:
+                     parameter_label: str = "Ω/π", stop: str | None = None) -> Figure:
     """|μ|max along a continued branch with the linearized |ρ|max beside it, and the orbit's amplitude.
 
     Parameters
@@ -85,6 +85,9 @@ def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: st
     title : str, optional
     parameter_label : str
         Axis label of the parameter.
+    stop : str, optional
+        Why the branch ended (the branch file's ``stop``), printed under the panels, so that a branch
+        that stops before the end of its range says so.
 
     Returns
     -------
@@ -118,6 +121,11 @@ def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: st
         ax2.set_ylabel("peak w_E (mm)")
         ax2.set_xlabel(parameter_label)
         ax2.legend(fontsize="small")
-        L.suptitle(fig, title, "Continuation of the periodic orbit")
-        fig.tight_layout(rect=(0, 0, 1, 0.93))
+        import textwrap
+
+        L.suptitle(fig, None if title is None else textwrap.fill(title, 60), "Continuation of the periodic orbit")
+        if stop:
+            fig.text(0.5, 0.01, textwrap.fill(f"branch from {parameter_label} = {p.min():.4g} to {p.max():.4g}; "
+                                              f"stop: {stop}", 100), ha="center", va="bottom", fontsize="small")
+        fig.tight_layout(rect=(0, 0.05 if stop else 0, 1, 0.93))
     return fig
