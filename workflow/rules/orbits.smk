@@ -30,14 +30,17 @@ rule orbit_table:
         orbits=case_files("orbits", PLAN.orbit_cases),
     output:
         parquet="results/tables/orbits.parquet",
-        markdown=report(
-            "results/tables/orbits.md",
+        markdown="results/tables/orbits.md",
+        html=report(
+            "results/tables/orbits.html",
             caption="../report/orbits.rst",
             category="Beyond the papers",
             subcategory="Periodic orbits",
             labels={"analysis": "orbit vs linearization", "study": ", ".join(PLAN.orbit_studies), "output": "table",
-                    "file": "orbits.md"},
+                    "file": "orbits.html"},
         ),
+    params:
+        labels={s: arm_labels(ARMS[s]) for s in PLAN.orbit_studies},
     log:
         "logs/tables/orbits.log",
     conda:

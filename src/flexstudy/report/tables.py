@@ -317,6 +317,9 @@ _UNITS = {
     "level": "-", "n_modes": "-", "mode": "-", "beta_l": "-", "agreeing_digits": "-",
     "modulus": "-", "t": "s", "x_E": "m", "y_E": "m", "w_E": "m", "d_e": "m", "d_e_m": "m", "tip_diff_m": "m",
     "tip_distance": "m", "value": "(per quantity)",
+    "mu_max": "-", "mu_abs": "-", "rho_max_linear": "-", "rho_diff": "-", "sigma": "1/s", "residual": "-",
+    "multiplier_error": "-", "peak_deflection_m": "m", "peak_deflection_ratio": "-", "k_ee_min": "N/m",
+    "k_ee_negative_fraction": "-", "peak_root_stress": "Pa", "stress_ratio": "-",
 }
 _PREFIXES = ("paper_", "taguchi_", "ref_max_abs_", "max_abs_diff_", "max_abs_", "max_", "diff_", "min_")
 _FORCE_COLUMNS = re.compile(r"^(?:max_torque_diff_|max_abs_tau_flex_)(\d+)$")
