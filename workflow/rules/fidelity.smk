@@ -167,7 +167,7 @@ rule hifi:
 
 # Mode-count convergence with the closed loop's boundary condition (hub free with its inertia, the
 # joint PD on it), N = 1..6, the designed N = 1 gains fixed; FE beam reference.  Not in the default
-# run (minutes):  snakemake -j2 closed_loop_modes
+# run (about 40 s on 2 cores):  snakemake -j2 closed_loop_modes
 for _sid in CLOSED_LOOP_MODE_STUDIES:
 
     rule:
