@@ -44,5 +44,16 @@ def test_design_tables_contract(run):
     assert {"worst_payload_mass", "worst_youngs_modulus", "p_stable", "p_meets_target"} <= set(rob.columns)
     fast = pd.read_parquet(run / "results/tables/fastest_decay.parquet")
     assert (fast["rho_min"] <= fast["rho_max_designed"]).all()
+    # the fastest gains are a design: the row says whether the model holds there, from its own periodic
+    # response (deflection over the link length, recomputed here from an independent periodic response)
+    from flexstudy import load_arm
+    from flexstudy.response.periodic import periodic_response
+
+    arm = load_arm(ROOT / "config" / "arms" / "single_link.yaml")
+    for _, r in fast.iterrows():
+        assert isinstance(r["valid"], (bool, np.bool_)) and (r["valid"] or r["invalid_reason"])
+        resp = periodic_response(arm, r["omega"], {g: float(r[g]) for g in arm.gain_names}, points=2001, substeps=8)
+        tip = np.max(np.abs(arm.mode_tip_deflection(resp.y[:, :arm.n])))
+        assert r["peak_deflection_ratio"] == pytest.approx(tip / arm.params["length"], rel=1e-3)
     lim = pd.read_parquet(run / "results/tables/robustness_limits.parquet")
     assert set(lim["controller"]) == {"designed", "robust", "paper"}

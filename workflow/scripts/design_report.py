@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE
 from flexstudy.report.plots.design import fig_fastest_decay, fig_robustness, fig_schedule
 from flexstudy.io import read_parquet, setup_logging, write_parquet, write_text
 from flexstudy.report.plots import save
@@ -40,7 +41,8 @@ for path in sm.output.figures:
         fig = fig_fastest_decay(fastest[sid], schedules.get(sid), title=f"{sid}: the fastest decay found in the gain box")
     save(fig, path)
     log.info("wrote %s", path)
-nulls = ("target_met_low", "target_met_high", "stable_low", "stable_high", "robust_converged")
+nulls = ("target_met_low", "target_met_high", "stable_low", "stable_high", "robust_converged",
+         *VALIDITY_NULLABLE, "periodicity_residual")
 for name, parts in (("robustness", summaries), ("robustness_limits", limits), ("fastest_decay", fastest)):
     outs = [f for f in sm.output.tables if Path(f).stem == name]
     if not outs:

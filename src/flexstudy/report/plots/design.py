@@ -201,7 +201,7 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
     ----------
     fastest : DataFrame
         ``fastest_decay.parquet`` of one study (omega_over_pi, rho_min, rho_d, rho_max_designed,
-        decay_rate, decay_rate_d).
+        decay_rate, decay_rate_d; with ``valid``, the rows outside the model are crossed out in red).
     schedule : DataFrame, optional
         The study's schedule, whose target :math:`\\rho_d(\\Omega)` is drawn for comparison.
     """
@@ -216,6 +216,13 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
             s = schedule.sort_values("omega_over_pi")
             ax.semilogy(s["omega_over_pi"], s["rho_d"], color="0.5", linewidth=1.0, label=r"schedule target $\rho_d(\Omega)$")
         ax.axhline(1.0, color="C3", linestyle=":", linewidth=1.2)
+        if "valid" in f.columns and not f["valid"].astype(bool).all():
+            # gains outside the model's validity (deflection, stiffness, stress) are marked, not drawn as if valid
+            bad = ~f["valid"].astype(bool).to_numpy()
+            for a in (ax, ax2):
+                y = f["rho_min"] if a is ax else f["decay_rate"]
+                a.plot(w[bad], np.asarray(y)[bad], linestyle="none", marker="x", color="C3", markersize=9,
+                       label="outside the model's validity (row's invalid_reason)" if a is ax else None)
         for x, y, c in zip(w, f["rho_min"], f["case"]):
             ax.annotate(c, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         _plain(ax)
