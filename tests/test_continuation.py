@@ -134,3 +134,28 @@ def test_library_checks():
         parameter_family(arm, 2 * np.pi, {"kp1": 1.0, "kd1": 1.0}, "omega")
     with pytest.raises(ConfigError, match="ds_min <= ds <= ds_max"):
         check_continuation({"range": [1, 3], "ds": 1.0}, 2.0)
+
+
+def test_a_growing_orbit_passes_its_hysteresis_folds():
+    """Single-link arm at kp1 = 16, kd1 = 0.1 near its hub resonance (Omega/pi ~ 1.9): the hub's share of the
+    orbit grows tenfold along the branch.  The states' scale follows the orbit, so the arclength keeps measuring
+    relative change and the branch passes the resonance: a hysteresis loop, two folds (|mu| = 1 at +1) with the
+    branch between them unstable, and the end of the range reached."""
+    import math
+
+    from flexstudy.response.continuation import arm_continuation
+
+    arm = load_arm(ROOT / "config" / "arms" / "single_link.yaml")
+    spec = {"parameter": "omega_over_pi", "range": [1.85, 1.95], "ds": 0.1, "ds_max": 0.5, "max_points": 60}
+    b = arm_continuation(arm, 1.85 * math.pi, {"kp1": 16.0, "kd1": 0.1}, "omega_over_pi", spec)
+    assert b.stop.startswith("reached the end of the range")
+    folds = b.bifurcations[b.bifurcations["type"] == "fold"]
+    assert len(folds) == 2, b.bifurcations
+    p_hi, p_lo = sorted(folds["parameter"], reverse=True)
+    assert 1.85 < p_lo < p_hi < 1.95
+    assert np.allclose(folds["mu_abs"], 1.0, atol=1e-5)
+    # along the branch, the points between the first fold and the second are the unstable middle branch
+    pts = b.points.reset_index(drop=True)
+    assert (~pts["stable"]).any() and pts["stable"].iloc[0] and pts["stable"].iloc[-1]
+    unstable = pts.loc[~pts["stable"], "parameter"]
+    assert unstable.between(p_lo - 1e-6, p_hi + 1e-6).all()

@@ -441,6 +441,18 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
             break
         if its <= 3:
             ds = min(ds * (1.6 if its <= 2 else 1.3), s["ds_max"])
+        # the states' scale follows the orbit: a component that has grown (or shrunk) by more than 2x since
+        # the scale was set is rescaled, so that the arclength keeps measuring relative changes of the orbit
+        # (a scale fixed at the start lets a growing component absorb every step)
+        new_sc = _scale(ev["run"]["states"]) * np.sqrt(K * m)
+        ratio = new_sc / prob.sc
+        if np.any(ratio > 2.0) or np.any(ratio < 0.5):
+            S_now = prob.state(u)
+            tS = t[:-1].reshape(K, m) * prob.sc
+            prob.sc = new_sc
+            u = np.concatenate([(S_now / new_sc).ravel(), u[-1:]])
+            t = np.concatenate([(tS / new_sc).ravel(), t[-1:]])
+            t /= np.linalg.norm(t)
         # keep the step count inside the stability region as the parameter moves
         need = _stable_steps(ev["field"], prob.state(u), 1, K)
         if need > prob.per:
