@@ -183,6 +183,21 @@ def _f(rho, ln_rho_d):
     return np.where(np.isfinite(f), f, _F_UNSTABLE)
 
 
+def _illinois_update(a, b, fa, fb, side, i, c, fc):
+    """Replace the end of bracket i on c's side by (c, fc), halving the kept end's value when the same end
+    is kept twice in a row (the Illinois modification of regula falsi); arrays updated in place."""
+    if np.sign(fc) == np.sign(fb[i]):
+        b[i], fb[i] = c, fc
+        if side[i] == -1:
+            fa[i] *= 0.5
+        side[i] = -1
+    else:
+        a[i], fa[i] = c, fc
+        if side[i] == 1:
+            fb[i] *= 0.5
+        side[i] = 1
+
+
 def _ray_roots(engine, idx, ln_rho_d, xref, lo, hi, dirs, npts, ftol, max_iter=30):
     """First root of f on every ray of every point: t (p, D) (inf where none), the value at xref, f samples."""
     p, D = len(idx), len(dirs)
@@ -227,16 +242,8 @@ def _ray_roots(engine, idx, ln_rho_d, xref, lo, hi, dirs, npts, ftol, max_iter=3
         for j, i in enumerate(act):
             if abs(fc[j]) <= ftol or abs(b[i] - a[i]) < 1e-12:
                 done[i] = True
-            elif np.sign(fc[j]) == np.sign(fb[i]):
-                b[i], fb[i] = cc[j], fc[j]
-                if side[i] == -1:
-                    fa[i] *= 0.5
-                side[i] = -1
             else:
-                a[i], fa[i] = cc[j], fc[j]
-                if side[i] == 1:
-                    fb[i] *= 0.5
-                side[i] = 1
+                _illinois_update(a, b, fa, fb, side, i, cc[j], fc[j])
     t[P_, D_] = c
     return t, f0, F, count
 
@@ -456,16 +463,7 @@ def scale_on_target(engine: GainEngine, idx, rho_d, spec: dict, grid_points: int
             if abs(r[k] - rho_d[i]) <= 0.1 * tol or abs(b[i] - a[i]) < 1e-13 or it[i] >= max_iter:
                 done[i] = True
                 continue
-            if np.sign(fc[k]) == np.sign(fb[i]):
-                b[i], fb[i] = c[k], fc[k]
-                if side[i] == -1:
-                    fa[i] *= 0.5
-                side[i] = -1
-            else:
-                a[i], fa[i] = c[k], fc[k]
-                if side[i] == 1:
-                    fb[i] *= 0.5
-                side[i] = 1
+            _illinois_update(a, b, fa, fb, side, i, c[k], fc[k])
     X = xref[None, :] + x[:, None]
     conv = ok & (np.abs(R - rho_d) <= tol)
     reasons = []
