@@ -17,8 +17,8 @@ For each chain arm of ``config/arms`` it measures
 Every time is also printed as a multiple of the reference workload (``reference_workload.py``),
 measured before and after the timings (the mean of the two is the divisor).
 
-Targets: derivation of the two-flexible-link chain <= 5 s (issue 19); M_L..h_L at 1000 times
-<= 10 ms; Floquet of the 6-coordinate chains at the engine's usual cost per state (issue 11).
+Targets: derivation of the two-flexible-link chain <= 5 s; M_L..h_L at 1000 times
+<= 10 ms; Floquet of the 6-coordinate chains at the engine's usual cost per state.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ Measures, with BLAS/OpenMP pinned to one thread (best of ``--reps`` runs, CPU an
   designed case per arm: single-link 10 pi, T-R pi (its Taguchi design computed first, not timed);
 * the fastest-decay search of those two cases with the default config's settings.
 
-Targets of issue 12: schedule <= 10 s, 1000 samples <= 2 s per case.  The last line is
+Targets: schedule <= 10 s, 1000 samples <= 2 s per case.  The last line is
 ``schedule_s=<x> robustness_sl_s=<y> robustness_tr_s=<z>`` (best CPU seconds).
 """
 

@@ -27,7 +27,7 @@ from flexstudy.models.fe_beam import locked_reference, with_modes
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = [
-    ("issue 19 two-flexible arm (straight)", ROOT / "tests" / "data" / "loaded_two_flexible.yaml"),
+    ("two-flexible-link test arm (straight)", ROOT / "tests" / "data" / "loaded_two_flexible.yaml"),
     ("rr_two_flexible (elbow 30°)", ROOT / "config" / "arms" / "rr_two_flexible.yaml"),
     ("flexible link + rigid link (elbow 1 rad)", ROOT / "tests" / "data" / "loaded_flexible_rigid.yaml"),
     ("single_link (paper arm, 0.1 kg payload)", ROOT / "config" / "arms" / "single_link.yaml"),

@@ -26,7 +26,7 @@ __all__ = ["check_config", "check_sweeps", "resolve_study", "resolve_schedule", 
            "case_omega", "TABLE_KINDS", "FIGURE_KINDS", "DESIGN_TABLES"]
 
 #: table names the workflow writes itself (results/tables/<name>.parquet)
-#: tables of the design analyses (issue 12), aggregated over every study
+#: tables of the design analyses (robustness, its limits, the fastest decay), aggregated over every study
 DESIGN_TABLES = ("robustness", "robustness_limits", "fastest_decay")
 RESERVED_TABLES = frozenset({"verification", "fidelity", "fidelity_hifi", "mode_convergence", "closed_loop_modes", "orbits",
                              *DESIGN_TABLES})

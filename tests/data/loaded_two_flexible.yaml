@@ -1,4 +1,4 @@
-# The two-flexible-link arm of issue 19 (item 2): 0.5 m + 0.4 m aluminium flat bars 30 mm x 4 mm,
+# The two-flexible-link test arm: 0.5 m + 0.4 m aluminium flat bars 30 mm x 4 mm,
 # elbow motor 0.3 kg / 1e-4 kg m^2, 0.1 kg payload, no gravity, straight (mean configuration 0, 0).
 # E = 69 GPa reproduces the issue's converged 180-element reference 14.50 / 76.43 / 368.4 rad/s.
 # Same chain structure as config/arms/rr_two_flexible.yaml (hub on both links, payload on link 2),

@@ -1,4 +1,4 @@
-# Designs an engineer can deploy (issue 12): gains scheduled over Omega, robustness to parameter
+# Designs an engineer can deploy: gains scheduled over Omega, robustness to parameter
 # uncertainty, the fastest decay each Omega allows.  Coarse jobs: one per study and analysis, and one
 # job drawing every design figure and writing the three aggregate tables (it reads tables only).
 # The lists and per-case settings come from PLAN (flexstudy.plan); only lambdas here (plain functions
