@@ -268,6 +268,7 @@ class _Problem:
     def __init__(self, make, p0, width, K, per, sc):
         self.make, self.p0, self.width, self.K, self.per, self.sc = make, p0, width, K, per, sc
         self.m = sc.size
+        self.dxdp = None
 
     def p_of(self, u):
         return self.p0 + u[-1] * self.width
@@ -276,22 +277,55 @@ class _Problem:
         return u[:-1].reshape(self.K, self.m) * self.sc
 
     def evaluate(self, u):
+        """The joins, their Jacobian and the run at u (None if the integration is not finite): the state
+        columns from the variational equations, the parameter column dR/dp from a central difference of two
+        orbit-only runs at p +- 1e-6 width (the derivative of the discrete joins)."""
         p = self.p_of(u)
         d = 1e-6 * self.width
-        f, fp, fm = self.make(p), self.make(p + d), self.make(p - d)
+        f, fp, fm = self.field(p), self.field(p + d), self.field(p - d)
+        if f is None or fp is None or fm is None:
+            return None
         S = self.state(u)
-        run = flow(f, S, self.per, self.K, sensitivity=(fp, fm, d))
+        run = flow(f, S, self.per, self.K)
         if not (np.all(np.isfinite(run["x"])) and np.all(np.isfinite(run["phi"]))):
             return None
+        xp = flow(fp, S, self.per, self.K, variational=False)["x"]
+        xm = flow(fm, S, self.per, self.K, variational=False)["x"]
+        dxdp = (xp - xm) / (2.0 * d)
+        if not np.all(np.isfinite(dxdp)):
+            return None
+        self.dxdp = dxdp
+        R = (run["x"] - np.roll(S, -1, axis=0)) / self.sc
+        return {"R": R.ravel(), "J": self.jacobian(run), "run": run, "field": f, "p": p}
+
+    def field(self, p):
+        """The vector field at p, or None where the family has none (e.g. a corrector iterate at Omega <= 0)."""
+        try:
+            return self.make(p)
+        except ConfigError:
+            return None
+
+    def residual(self, u):
+        """The scaled joins at u from the orbit alone (no variational equations), or None if not finite."""
+        S, f = self.state(u), self.field(self.p_of(u))
+        if f is None:
+            return None
+        run = flow(f, S, self.per, self.K, variational=False)
+        if not np.all(np.isfinite(run["x"])):
+            return None
+        return ((run["x"] - np.roll(S, -1, axis=0)) / self.sc).ravel()
+
+    def jacobian(self, run):
+        """[dR/dS | dR/dp] in the current scaling, from a run with its variational equations and the
+        parameter column of the last evaluation."""
         K, m, sc = self.K, self.m, self.sc
-        R = (run["x"] - np.roll(S, -1, axis=0)) / sc
         J = np.zeros((K * m, K * m + 1))
         for k in range(K):
             J[k * m:(k + 1) * m, k * m:(k + 1) * m] = run["phi"][k] * sc[None, :] / sc[:, None]
             j = (k + 1) % K
             J[k * m:(k + 1) * m, j * m:(j + 1) * m] -= np.eye(m)
-        J[:, -1] = (run["dxdp"] / sc).ravel() * self.width
-        return {"R": R.ravel(), "J": J, "run": run, "field": f, "p": p}
+        J[:, -1] = (self.dxdp / sc).ravel() * self.width
+        return J
 
 
 def _tangent(J, prev):
@@ -303,28 +337,81 @@ def _tangent(J, prev):
     return t if t @ prev >= 0 else -t
 
 
-def _correct(prob, u_pred, normal, tol, max_it):
+#: Broyden iterations of the corrector before it falls back to Newton, and the contraction per iteration below
+#: which it does
+_MAX_CHORD, _CHORD_RATE = 15, 0.7
+
+
+def _chord(prob, u_pred, normal, tol, jac):
+    """Broyden's method from the Jacobian ``jac`` of a nearby point: each iteration integrates the orbit alone
+    (about a seventh of the cost of a Newton iteration with the variational equations) and updates the inverse
+    of the bordered Jacobian by rank one ("good" Broyden).  Returns (u, iterations) at a point whose joins hold
+    to tol, or (None, iterations) when the joins grow or do not hold after ``_MAX_CHORD`` iterations."""
+    try:
+        H = np.linalg.inv(np.vstack([jac, normal[None]]))
+    except np.linalg.LinAlgError:
+        return None, 0
+    if not np.all(np.isfinite(H)):
+        return None, 0
+    u = u_pred.copy()
+    R = prob.residual(u)
+    if R is None:
+        return None, 1
+    g = np.concatenate([R, [0.0]])
+    last = np.inf
+    for it in range(1, _MAX_CHORD + 1):
+        size = float(np.max(np.abs(g[:-1])))
+        if size < tol:
+            return u, it
+        if size > _CHORD_RATE * last:  # not contracting: Newton instead
+            return None, it
+        last = size
+        du = -H @ g
+        u = u + du
+        R = prob.residual(u)
+        if R is None or not np.all(np.isfinite(u)):
+            return None, it
+        gn = np.concatenate([R, [normal @ (u - u_pred)]])
+        Hy = H @ (gn - g)
+        den = du @ Hy
+        if den != 0.0 and np.isfinite(den):
+            H += np.outer(du - Hy, du @ H) / den
+        g = gn
+    return (u, _MAX_CHORD) if float(np.max(np.abs(g[:-1]))) < tol else (None, _MAX_CHORD)
+
+
+def _correct(prob, u_pred, normal, tol, max_it, jac=None):
+    """The point of the branch on the hyperplane ``normal . (u - u_pred) = 0``: chord iterations with ``jac``
+    when given, then (or else) Newton.  Returns ((u, ev), iterations) or (None, iterations), where ev is the
+    full evaluation at u (its Jacobian for the tangent and the multipliers); the third item says whether the
+    chord iterations converged."""
+    if jac is not None:
+        u, its = _chord(prob, u_pred, normal, tol, jac)
+        if u is not None:
+            ev = prob.evaluate(u)
+            if ev is not None and np.max(np.abs(ev["R"])) < tol:
+                return (u, ev), its, True
     u = u_pred.copy()
     for it in range(1, max_it + 1):
         ev = prob.evaluate(u)
         if ev is None:
-            return None, it
+            return None, it, False
         g = np.concatenate([ev["R"], [normal @ (u - u_pred)]])
         # converged: the joins hold to tol (scaled) after at least one Newton step; the next step
         # would be of the order of this residual
         if it > 1 and np.max(np.abs(ev["R"])) < tol:
-            return (u, ev), it
+            return (u, ev), it, False
         try:
             du = np.linalg.solve(np.vstack([ev["J"], normal[None]]), -g)
         except np.linalg.LinAlgError:
-            return None, it
+            return None, it, False
         u = u + du
         if not np.all(np.isfinite(u)):
-            return None, it
+            return None, it, False
     ev = prob.evaluate(u)
     if ev is not None and np.max(np.abs(ev["R"])) < tol:
-        return (u, ev), max_it
-    return None, max_it
+        return (u, ev), max_it, False
+    return None, max_it, False
 
 
 def _point_info(prob, u, ev, tangent):
@@ -384,7 +471,7 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
     rows, bifs, stop = [], [], "max_points"
     mult, psi = _point_info(prob, u, ev, t)
 
-    def record(u, ev, t, mult, its):
+    def record(u, ev, t, mult, its, corrector):
         f, run = ev["field"], ev["run"]
         states = np.vstack([run["states"][:, :-1].reshape(-1, m), run["x"][-1:]])
         tt = np.linspace(0.0, f.period, states.shape[0])
@@ -393,16 +480,21 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
                "amplitude": float(peak(f, tt, states)) if peak else float(np.max(np.abs(states[:, 0]))),
                "rho_max_linear": float(linear(ev["p"])) if linear else float("nan"),
                "stable": bool(np.abs(mult[0]) < 1.0), "residual": float(np.max(np.abs(ev["R"]))),
-               "tangent_p": float(t[-1]), "ds": float(ds), "corrector_iterations": int(its),
+               "tangent_p": float(t[-1]), "ds": float(ds), "corrector_iterations": int(its), "corrector": corrector,
                "steps": int(prob.per * K)}
         for i, mu in enumerate(mult):
             row[f"mu_re_{i + 1}"], row[f"mu_im_{i + 1}"] = float(mu.real), float(mu.imag)
         rows.append(row)
 
-    record(u, ev, t, mult, 0)
+    record(u, ev, t, mult, 0, "start")
+    jac, skip_chord = ev["J"], 0
     while len(rows) < int(s["max_points"]):
         u_pred = u + ds * t
-        got, its = _correct(prob, u_pred, t, s["corrector_tol"], int(s["max_corrector"]))
+        # Broyden first unless it failed within the last 3 points (a branch whose Jacobian turns fast with the
+        # parameter, e.g. a lightly damped fast mode over a long period, needs Newton at every point)
+        got, its, chord = _correct(prob, u_pred, t, s["corrector_tol"], int(s["max_corrector"]),
+                                   jac if skip_chord == 0 else None)
+        skip_chord = max(skip_chord - 1, 0) if chord or skip_chord else 3
         if got is None:
             ds *= 0.5
             if ds < s["ds_min"]:
@@ -418,7 +510,7 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
             guess = u + (bound - pu) / (pn - pu) * (un - u)
             e_p = np.zeros_like(u)
             e_p[-1] = 1.0
-            got, its = _correct(prob, guess, e_p, s["corrector_tol"], int(s["max_corrector"]))
+            got, its, chord = _correct(prob, guess, e_p, s["corrector_tol"], int(s["max_corrector"]), jac)
             if got is None:
                 stop = f"left the range (no orbit found at its end {bound:g})"
                 break
@@ -429,18 +521,21 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
         multn, psin = _point_info(prob, un, evn, tn)
         for kind in BIFURCATION_TYPES:
             if np.sign(psi[kind]) != np.sign(psin[kind]) and psi[kind] != 0.0:
-                b = _locate(prob, kind, u, un, psi[kind], psin[kind], t, s, log)
+                b = _locate(prob, kind, u, un, psi[kind], psin[kind], t, s, log, jac)
                 if b is not None:
                     b["path"] = path
                     bifs.append(b)
         u, ev, t, mult, psi = un, evn, tn, multn, psin
-        record(u, ev, t, mult, its)
-        log.info("point %d: %s = %.8g, |mu|max %.6f, %d corrector iterations, ds %.3g, %d steps", len(rows) - 1,
-                 path, ev["p"], float(np.abs(mult[0])), its, ds, prob.per * K)
+        jac = ev["J"]
+        record(u, ev, t, mult, its, "chord" if chord else "newton")
+        log.info("point %d: %s = %.8g, |mu|max %.6f, %d %s iterations, ds %.3g, %d steps", len(rows) - 1,
+                 path, ev["p"], float(np.abs(mult[0])), its, "chord" if chord else "Newton", ds, prob.per * K)
         if last:
             break
-        if its <= 3:
-            ds = min(ds * (1.6 if its <= 2 else 1.3), s["ds_max"])
+        # step control: chord iterations contract linearly (about ds per iteration), Newton's quadratically
+        grow = (1.6 if its <= 5 else 1.3 if its <= 8 else 1.0) if chord else (1.6 if its <= 3 else 1.3 if its <= 4
+                                                                              else 1.0)
+        ds = min(ds * grow, s["ds_max"])
         # the states' scale follows the orbit: a component that has grown (or shrunk) by more than 2x since
         # the scale was set is rescaled, so that the arclength keeps measuring relative changes of the orbit
         # (a scale fixed at the start lets a growing component absorb every step)
@@ -453,6 +548,7 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
             u = np.concatenate([(S_now / new_sc).ravel(), u[-1:]])
             t = np.concatenate([(tS / new_sc).ravel(), t[-1:]])
             t /= np.linalg.norm(t)
+            jac = prob.jacobian(ev["run"])
         # keep the step count inside the stability region as the parameter moves
         need = _stable_steps(ev["field"], prob.state(u), 1, K)
         if need > prob.per:
@@ -466,7 +562,7 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
     return Branch(points=points, bifurcations=table, stop=stop)
 
 
-def _locate(prob, kind, ua, ub, fa, fb, t, s, log):
+def _locate(prob, kind, ua, ub, fa, fb, t, s, log, jac=None):
     """Illinois iteration on the chord ua -> ub for the zero of one test function."""
     d = ub - ua
     normal = d / np.linalg.norm(d)
@@ -475,14 +571,15 @@ def _locate(prob, kind, ua, ub, fa, fb, t, s, log):
     best, side, it = None, 0, 0
     for it in range(1, 61):
         th = (lo * fhi - hi * flo) / (fhi - flo)
-        got, _ = _correct(prob, ua + th * d, normal, s["corrector_tol"], int(s["max_corrector"]))
+        got, _, _ = _correct(prob, ua + th * d, normal, s["corrector_tol"], int(s["max_corrector"]), jac)
         if got is None:
             th = 0.5 * (lo + hi)
-            got, _ = _correct(prob, ua + th * d, normal, s["corrector_tol"], int(s["max_corrector"]))
+            got, _, _ = _correct(prob, ua + th * d, normal, s["corrector_tol"], int(s["max_corrector"]), jac)
             if got is None:
                 log.warning("%s between %.8g and %.8g: the corrector failed; not located", kind, pa, pb)
                 return None
         u, ev = got
+        jac = ev["J"]
         tt = _tangent(ev["J"], t)
         mult, psi = _point_info(prob, u, ev, tt)
         f = psi[kind]

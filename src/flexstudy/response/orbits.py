@@ -134,6 +134,40 @@ def _scaled_arm(arm, amplitude: float):
     return dataclasses.replace(arm, laws=laws)
 
 
+#: mass matrices up to this size are solved by :func:`solve_mass`'s own elimination, larger ones by LAPACK
+_SMALL_MASS = 6
+
+
+def solve_mass(M, r):
+    """:math:`M^{-1} r` for a batch of symmetric positive definite mass matrices M (k, n, n), r (k, n).
+
+    For n <= 6 Gaussian elimination without pivoting (stable for symmetric positive definite
+    matrices, like Cholesky) vectorized over the batch: a few array operations instead of one LAPACK
+    call per matrix, which is what the vector field of a small arm spends most of its time on.  Larger
+    n: :func:`numpy.linalg.solve`.  A singular or indefinite M gives non-finite entries, which the
+    integrators report."""
+    n = M.shape[-1]
+    if n > _SMALL_MASS:
+        return np.linalg.solve(M, r[..., None])[..., 0]
+    A = np.ascontiguousarray(np.moveaxis(np.asarray(M, dtype=float), 0, -1))  # (n, n, k): rows contiguous
+    b = np.ascontiguousarray(np.asarray(r, dtype=float).T)  # (n, k)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in range(n - 1):
+            inv = 1.0 / A[k, k]
+            for i in range(k + 1, n):
+                f = A[i, k] * inv
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+                b[i] -= f * b[k]
+        x = np.empty_like(b)
+        for i in range(n - 1, -1, -1):
+            acc = b[i].copy()
+            for j in range(i + 1, n):
+                acc -= A[i, j] * x[j]
+            x[i] = acc / A[i, i]
+    return x.T
+
+
 class OrbitField:
     """The nonlinear closed loop in normalized time :math:`\\tau = t/T \\in [0, 1]`:
     :math:`dx/d\\tau = T f(\\tau T, x)`.
@@ -200,7 +234,7 @@ class OrbitField:
         b = self.arm.bias(q, qd)
         Q = np.zeros_like(b)
         Q[:, :a] = rigid[..., :a] - X[:a].T @ self.kpa.T - X[n:n + a].T @ self.kda.T
-        qdd = np.linalg.solve(M, (Q - b)[..., None])[..., 0]
+        qdd = solve_mass(M, Q - b)
         out = np.empty_like(X)
         out[:n] = X[n:]
         out[n:] = (qdd - qddR).T
@@ -244,7 +278,7 @@ def orbit_problem(arm, omega: float, gains: dict | None, amplitude: float = 1.0)
 
 
 @np.errstate(all="ignore")  # a step count outside the stability region: checked by the callers
-def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=None):
+def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=None, variational: bool = True):
     """Integrate the orbit with its variational equations over the K segments of one period, as one batch.
 
     Segment k covers :math:`\\tau \\in [k/K, (k+1)/K]` with ``steps`` fixed steps of the
@@ -263,6 +297,9 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     sensitivity : tuple (OrbitField, OrbitField, float), optional
         The fields at parameter :math:`p \\pm \\delta` and :math:`\\delta`: also integrate
         :math:`\\dot z = J z + \\partial f/\\partial p` (central difference in p), z = 0 at each segment start.
+    variational : bool
+        False: the orbit alone (``phi``, ``logdet``, ``trace`` and ``dxdp`` are None), about a tenth
+        of the cost for a few hundred segments; for the chord iterations of a corrector.
 
     Returns
     -------
@@ -292,21 +329,26 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     kp = np.empty((_S, K, m, m))
     kt = np.empty((_S, K))
     eye = np.eye(m)
-    cols = 1 + 4 * m
+    cols = 1 + 4 * m if variational else 1
+    if not variational:
+        sref = None
     for i in range(steps):
         for s in range(_S):
             xs = x + h * np.tensordot(_A[s, :s], kx[:s], axes=1) if s else x
             r = tuple(np.repeat(v[:, i, s], cols, axis=0) for v in ref)
+            if not variational:
+                kx[s] = field(r, xs.T).T
+                continue
             eps = _FD_REL * np.maximum(1.0, np.abs(xs))  # (K, m)
             X = np.empty((m, K, cols))
             X[:, :, 0] = xs.T
             for c, sgn in enumerate((1.0, -1.0, 2.0, -2.0)):
                 X[:, :, 1 + c * m:1 + (c + 1) * m] = (xs[:, :, None] + sgn * eye[None] * eps[:, None, :]).transpose(1, 0, 2)
             F = field(r, X.reshape(m, K * cols)).reshape(m, K, cols)
+            kx[s] = F[:, :, 0].T
             Fp, Fm = F[:, :, 1:m + 1], F[:, :, m + 1:2 * m + 1]
             F2p, F2m = F[:, :, 2 * m + 1:3 * m + 1], F[:, :, 3 * m + 1:]
             J = ((8.0 * (Fp - Fm) - (F2p - F2m)) / (12.0 * eps[None, :, :])).transpose(1, 0, 2)  # (K, m, m)
-            kx[s] = F[:, :, 0].T
             ps = eye + h * np.tensordot(_A[s, :s], kp[:s], axes=1) if s else np.broadcast_to(eye, (K, m, m))
             kp[s] = J @ ps
             kt[s] = np.trace(J, axis1=1, axis2=2)
@@ -318,16 +360,20 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
                 fmi = fm(rm, xs.T)
                 kz[s] = (J @ zs[:, :, None])[:, :, 0] + ((fpl - fmi) / (2.0 * delta)).T
         x = x + h * np.tensordot(_B, kx, axes=1)
+        states[:, i + 1] = x
+        if not np.all(np.isfinite(x)):
+            states[:, i + 1:] = np.nan
+            break
+        if not variational:
+            continue
         step_phi = eye + h * np.tensordot(_B, kp, axes=1)
         phi = step_phi @ phi
         logdet += np.linalg.slogdet(step_phi)[1]
         trace += h * (_B @ kt)
         if sref is not None:
             z = z + h * np.tensordot(_B, kz, axes=1)
-        states[:, i + 1] = x
-        if not np.all(np.isfinite(x)):
-            states[:, i + 1:] = np.nan
-            break
+    if not variational:
+        return {"x": x, "phi": None, "logdet": None, "trace": None, "dxdp": None, "states": states}
     return {"x": x, "phi": phi, "logdet": logdet, "trace": trace, "dxdp": z if sref is not None else None,
             "states": states}
 
