@@ -55,8 +55,8 @@ import pandas as pd
 
 from ..engine.stability import floquet
 from ..errors import ConfigError
-from .orbits import ORBIT_DEFAULTS, OrbitField, _scale, _sorted, flow, monodromy, orbit_problem, periodic_orbit, \
-    _stable_steps
+from .orbits import ORBIT_DEFAULTS, OrbitField, _ORDER, _scale, _sorted, flow, match_multipliers, monodromy, \
+    orbit_problem, periodic_orbit, _stable_steps
 
 __all__ = [
     "CONTINUATION_DEFAULTS",
@@ -77,7 +77,8 @@ _LOG = logging.getLogger("flexstudy.response.continuation")
 
 #: Settings of a continuation (an absent key means these); ``ds`` in units of the range width.
 CONTINUATION_DEFAULTS = {"ds": 0.02, "ds_min": 1e-5, "ds_max": 0.05, "max_points": 200, "locate_tol": 1e-7,
-                         "corrector_tol": 1e-10, "max_corrector": 8, "direction": 1}
+                         "corrector_tol": 1e-9, "max_corrector": 8, "direction": 1, "x0_tol": 1e-7,
+                         "multiplier_tol": 1e-8}
 
 BIFURCATION_TYPES = ("fold", "period_doubling", "neimark_sacker")
 
@@ -229,7 +230,7 @@ def check_continuation(spec: dict, p0: float | None, source: str = "continuation
     lo, hi = float(rng[0]), float(rng[1])
     if p0 is not None and not lo <= p0 <= hi:
         raise ConfigError(f"{source}.range: must contain the start value {p0:.6g} of the parameter; got [{lo}, {hi}]")
-    for key in ("ds", "ds_min", "ds_max", "locate_tol", "corrector_tol"):
+    for key in ("ds", "ds_min", "ds_max", "locate_tol", "corrector_tol", "x0_tol", "multiplier_tol"):
         v = out[key]
         if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
             raise ConfigError(f"{source}.{key}: expected a number > 0; got {v!r}")
@@ -296,7 +297,7 @@ class _Problem:
             return None
         self.dxdp = dxdp
         R = (run["x"] - np.roll(S, -1, axis=0)) / self.sc
-        return {"R": R.ravel(), "J": self.jacobian(run), "run": run, "field": f, "p": p}
+        return {"R": R.ravel(), "J": self.jacobian(run), "run": run, "field": f, "p": p, "u": u}
 
     def field(self, p):
         """The vector field at p, or None where the family has none (e.g. a corrector iterate at Omega <= 0)."""
@@ -471,6 +472,22 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
     rows, bifs, stop = [], [], "max_points"
     mult, psi = _point_info(prob, u, ev, t)
 
+    def error(ev, mult):
+        """The multipliers' error estimate at a point: the difference from the same joins integrated with half
+        the steps per segment, / 255 for the order-8 method; where that is above ``multiplier_tol`` (or half
+        the steps leave the stability region, or a segment has one step), the difference from twice the steps,
+        which bounds the error of these steps."""
+        f, S = ev["field"], prob.state(ev["u"])
+
+        def diff(per):
+            other = flow(f, S, per, K)
+            if not (np.all(np.isfinite(other["phi"])) and np.all(np.isfinite(other["x"]))):
+                return np.inf
+            return float(match_multipliers(mult, np.linalg.eigvals(monodromy(other["phi"]))))
+
+        est = diff(prob.per // 2) / (2.0 ** _ORDER - 1.0) if prob.per >= 2 else np.inf
+        return est if est <= s["multiplier_tol"] else diff(2 * prob.per)
+
     def record(u, ev, t, mult, its, corrector):
         f, run = ev["field"], ev["run"]
         states = np.vstack([run["states"][:, :-1].reshape(-1, m), run["x"][-1:]])
@@ -481,7 +498,7 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
                "rho_max_linear": float(linear(ev["p"])) if linear else float("nan"),
                "stable": bool(np.abs(mult[0]) < 1.0), "residual": float(np.max(np.abs(ev["R"]))),
                "tangent_p": float(t[-1]), "ds": float(ds), "corrector_iterations": int(its), "corrector": corrector,
-               "steps": int(prob.per * K)}
+               "steps": int(prob.per * K), "multiplier_error": error(ev, mult)}
         for i, mu in enumerate(mult):
             row[f"mu_re_{i + 1}"], row[f"mu_im_{i + 1}"] = float(mu.real), float(mu.imag)
         rows.append(row)
@@ -549,6 +566,13 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
             t = np.concatenate([(tS / new_sc).ravel(), t[-1:]])
             t /= np.linalg.norm(t)
             jac = prob.jacobian(ev["run"])
+        # the multipliers' error control: twice the steps for the next points when this point's estimate is
+        # above multiplier_tol (the row keeps its own estimate)
+        if rows[-1]["multiplier_error"] > s["multiplier_tol"]:
+            prob.per *= 2
+            jac = None
+            log.info("multiplier error %.2e above %.1e: %d steps per period from here", rows[-1]["multiplier_error"],
+                     s["multiplier_tol"], prob.per * K)
         # keep the step count inside the stability region as the parameter moves
         need = _stable_steps(ev["field"], prob.state(u), 1, K)
         if need > prob.per:
@@ -651,10 +675,12 @@ def arm_continuation(arm, omega: float, gains: dict, path: str, spec: dict, *, o
         On a bad path or settings (before any integration), or if the start orbit does not converge.
     """
     make, p0, linear = parameter_family(arm, omega, gains, path, source)
-    check_continuation(spec, p0, source)
+    checked = check_continuation(spec, p0, source)
     f0 = make(p0)
-    o = periodic_orbit(arm, f0.omega, f0.gains, field=f0, **{**{k: v for k, v in (orbit or {}).items()
-                                                                 if k in ORBIT_DEFAULTS}}, logger=logger)
+    # the start orbit: the study's orbit settings, with the continuation's own tolerances
+    settings = {k: v for k, v in (orbit or {}).items() if k in ORBIT_DEFAULTS}
+    settings.update(x0_tol=checked["x0_tol"], multiplier_tol=checked["multiplier_tol"])
+    o = periodic_orbit(arm, f0.omega, f0.gains, field=f0, **settings, logger=logger)
     if not o.converged:
         raise ConfigError(f"{source}: the start orbit at {path} = {p0:.6g} did not converge: {o.reason}")
     K = o.starts.shape[0]
