@@ -44,8 +44,14 @@ studies:
       starts: 2
       maxiter: 30
     # The closed loop's own periodic orbit of every case (docs/orbits.md; `orbits: {enabled: false}` skips it):
-    # results/single_link/orbits/<case>.parquet, results/tables/orbits.*.  The continuations of the orbits
-    # over Omega are a heavier study of their own: config/continuations.yaml.
+    # results/single_link/orbits/<case>.parquet, results/tables/orbits.*.  Its continuations over Omega, with
+    # their folds, period doublings and Neimark-Sacker points: results/single_link/continuation/<name>.parquet,
+    # <name>_bifurcations.parquet and results/figures/single_link_continuation_<name>.png
+    continuations:
+      # the low-damping gains of the parametric-resonance island of the stability map (docs/beyond_the_papers.md)
+      island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0], ds: 0.2, ds_max: 0.5, max_points: 60}
+      # the designed 10pi gains
+      designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0], ds: 0.2, ds_max: 0.5, max_points: 60}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -110,7 +116,9 @@ studies:
       candidates: 0
       starts: 1
       maxiter: 5
-    # the orbit of every case (docs/orbits.md); its continuation over Omega: config/continuations.yaml
+    # the orbit of every case (docs/orbits.md), and its continuation over Omega from the designed 1pi gains
+    continuations:
+      designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.2, ds_max: 0.5, max_points: 60}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6

@@ -143,21 +143,16 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
         f"continuation_{s}_{n}" for s, st in cfg.items() for n in st.get("continuations", {})}
 
 
-def test_continuations_study_adds_one_job_per_continuation(tmp_path):
-    """config/continuations.yaml on top of the default configuration: one job (and one figure) per
-    continuation it names, the default studies' jobs unchanged."""
-    extra = ROOT / "config" / "continuations.yaml"
-    out = _run(tmp_path, str(extra), "-n", "-j2", configfile=ROOT / "config" / "config.yaml")
+def test_default_config_runs_the_three_continuation_examples(tmp_path):
+    """The default configuration runs the island, the designed 10pi and the T-R 1pi continuations: one job
+    and one figure each."""
+    out = _run(tmp_path, "-n", "-j2", configfile=ROOT / "config" / "config.yaml")
     counts = _job_counts(out)
-    conts = yaml.safe_load(extra.read_text())["studies"]
-    want = {f"continuation_{s}_{n}" for s, st in conts.items() for n in st["continuations"]}
-    assert len(want) == 3
+    want = {"continuation_single_link_island", "continuation_single_link_designed_10pi",
+            "continuation_tr_manipulator_designed_1pi"}
     assert {r for r in counts if r.startswith("continuation_") and not r.startswith("continuation_figure_")} == want
     assert {r for r in counts if r.startswith("continuation_figure_")} == {w.replace("continuation_", "continuation_figure_")
                                                                         for w in want}
-    base = _job_counts(_run(tmp_path, "-n", "-j2", configfile=ROOT / "config" / "config.yaml"))
-    assert {r: c for r, c in counts.items() if not r.startswith("continuation")} == {
-        r: c for r, c in base.items() if r != "total"} | {"total": counts["total"]}
 
 
 def test_configfile_selects_exactly_its_studies_in_an_empty_directory(tmp_path):

@@ -421,7 +421,7 @@ def _point_info(prob, u, ev, tangent):
     return mult, psi
 
 
-def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=None, linear=None,
+def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=None, linear=None, columns=None,
                     path: str = "p", logger: logging.Logger | None = None) -> Branch:
     """Follow the branch of periodic orbits through ``starts`` at p0 over ``spec['range']``.
 
@@ -442,6 +442,8 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
         ``peak(field, t, states) -> float``, the amplitude column (default max |x_1|).
     linear : callable, optional
         ``linear(p) -> float``, the linearized |rho|max column (default NaN).
+    columns : callable, optional
+        ``columns(field, t, states) -> dict``: further columns of each point (e.g. the model's validity).
     path : str
         The parameter's name, written into the tables.
 
@@ -499,6 +501,8 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
                "stable": bool(np.abs(mult[0]) < 1.0), "residual": float(np.max(np.abs(ev["R"]))),
                "tangent_p": float(t[-1]), "ds": float(ds), "corrector_iterations": int(its), "corrector": corrector,
                "steps": int(prob.per * K), "multiplier_error": error(ev, mult)}
+        if columns is not None:
+            row.update(columns(f, tt, states))
         for i, mu in enumerate(mult):
             row[f"mu_re_{i + 1}"], row[f"mu_im_{i + 1}"] = float(mu.real), float(mu.imag)
         rows.append(row)
@@ -646,7 +650,8 @@ def _locate(prob, kind, ua, ub, fa, fb, t, s, log, jac=None):
 
 
 def arm_continuation(arm, omega: float, gains: dict, path: str, spec: dict, *, orbit: dict | None = None,
-                     source: str = "continuation", logger: logging.Logger | None = None) -> Branch:
+                     source: str = "continuation", validity: dict | None = None,
+                     logger: logging.Logger | None = None) -> Branch:
     """Continue the orbit of an arm's closed loop from (omega, gains) in one parameter.
 
     Parameters
@@ -664,6 +669,9 @@ def arm_continuation(arm, omega: float, gains: dict, path: str, spec: dict, *, o
         Settings of :func:`flexstudy.response.orbits.periodic_orbit` for the start.
     source : str
         The key path of the continuation, for messages.
+    validity : dict, optional
+        Thresholds of the model's validity (:func:`flexstudy.validity.resolve_thresholds`): every point
+        carries the validity columns of its orbit (:data:`flexstudy.validity.COLUMNS`).
 
     Returns
     -------
@@ -686,7 +694,15 @@ def arm_continuation(arm, omega: float, gains: dict, path: str, spec: dict, *, o
     K = o.starts.shape[0]
     lo, hi = float(spec["range"][0]), float(spec["range"][1])
     first = int(spec.get("direction", 1))
-    kw = dict(peak=lambda f, t, x: _arm_peak(f)(t, x), linear=linear, path=path, logger=logger)
+    from ..validity import COLUMNS as VALIDITY_COLUMNS, resolve_thresholds, validity_measures
+    thresholds = resolve_thresholds(validity)
+
+    def columns(f, t, states):
+        # the point's own arm (a parameter path may change it) and Omega; the elastic coordinates of the orbit
+        v = validity_measures(f.arm, f.omega, states[:, f.arm.n_actuated:f.n], thresholds)
+        return {k: (np.nan if v[k] is None else v[k]) for k in VALIDITY_COLUMNS}
+
+    kw = dict(peak=lambda f, t, x: _arm_peak(f)(t, x), linear=linear, columns=columns, path=path, logger=logger)
     a = continue_orbits(make, p0, {**spec, "direction": first}, o.starts, o.steps // K, **kw)
     if not lo < p0 < hi:  # the start at an end of the range: one direction only
         return a

@@ -79,9 +79,10 @@ def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: st
     ----------
     points : DataFrame
         :class:`flexstudy.response.continuation.Branch` points (``parameter``, ``mu_max``,
-        ``rho_max_linear``, ``amplitude``, ``stable``).
+        ``rho_max_linear``, ``amplitude``, ``stable``; ``valid`` and ``invalid_reason`` where present:
+        the points outside the model are drawn under a grey band).
     bifurcations : DataFrame
-        Its bifurcation table (``type``, ``parameter``).
+        Its bifurcation table (``type``, ``parameter``, ``mu_max``).
     title : str, optional
     parameter_label : str
         Axis label of the parameter.
@@ -103,13 +104,14 @@ def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: st
         ax1.plot(p, mu, color=ORBIT["color"], label="orbit |μ|max")
         lin = points["rho_max_linear"].to_numpy(float)
         order = np.argsort(p, kind="stable")
-        ax1.plot(p[order], lin[order], color=LINEAR["color"], linestyle="--", label="linearized |ρ|max")
+        ax1.plot(p[order], lin[order], color=LINEAR["color"], linestyle="--", marker=".", markersize=4,
+                 label="linearized |ρ|max (at the branch's points)")
         ax1.axhline(1.0, color="k", linewidth=0.8)
         for kind, (mk, col) in marks.items():
             b = bifurcations[bifurcations["type"] == kind] if len(bifurcations) else bifurcations
             if len(b):
-                ax1.plot(b["parameter"], np.interp(b["parameter"], p[order], mu[order]), mk, color=col,
-                         linestyle="none", label=kind.replace("_", " "))
+                # at the located point itself (a branch with a fold is not a function of the parameter)
+                ax1.plot(b["parameter"], b["mu_max"], mk, color=col, linestyle="none", label=kind.replace("_", " "))
         ax1.set_ylabel("|μ|max")
         ax1.legend(fontsize="small")
         unstable = ~points["stable"].to_numpy(bool)
@@ -118,6 +120,18 @@ def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: st
         if unstable.any():
             ax2.plot(np.where(unstable, p, np.nan), np.where(unstable, amp, np.nan), color="C3", linewidth=2.5,
                      label="unstable")
+        # the points outside the model (flexstudy.validity) under a grey band in both panels, with the reasons
+        if "valid" in points:
+            invalid = ~points["valid"].to_numpy(bool)
+            if invalid.any():
+                kinds = {"K_ee": "K_ee not positive definite", "peak tip deflection": "tip deflection above its limit",
+                         "peak root stress": "root stress above yield"}
+                reasons = sorted({label for r in points.loc[invalid, "invalid_reason"] for part in str(r).split("; ")
+                                  for key, label in kinds.items() if part.startswith(key)})
+                for ax, y in ((ax1, mu), (ax2, amp)):
+                    ax.plot(np.where(invalid, p, np.nan), np.where(invalid, y, np.nan), color="0.5", alpha=0.45,
+                            linewidth=7, solid_capstyle="butt", zorder=0,
+                            label=f"outside the model ({', '.join(reasons)})" if ax is ax2 else None)
         ax2.set_ylabel("peak w_E (mm)")
         ax2.set_xlabel(parameter_label)
         ax2.legend(fontsize="small")
