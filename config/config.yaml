@@ -40,9 +40,11 @@ studies:
     # smallest |rho|max reachable within a stated gain box, per case (BFGS with exact gradients)
     fastest_decay:
       box: {kp1: [0.5, 1000.0], kd1: [0.1, 100.0]}   # N m/rad, N m s/rad
-      candidates: 16
-      starts: 2
-      maxiter: 30
+      # a budget whose sigma_min a 4x larger one matches within 2 % (benchmarks/fastest_budgets.py)
+      candidates: 64
+      starts: 4
+      maxiter: 100
+      xtol: 1.0e-3
     # The closed loop's own periodic orbit of every case (docs/orbits.md; `orbits: {enabled: false}` skips it):
     # results/single_link/orbits/<case>.parquet, results/tables/orbits.*.  The continuations of the orbits
     # over Omega are a heavier study of their own: config/continuations.yaml.
@@ -107,9 +109,12 @@ studies:
     # the stiff corners of the box costs ~10x one near the designs, and each gradient ~20x a value)
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
+      # the designed and the paper's gains, each searched until it stops: the best this budget finds, an
+      # upper bound of the box's fastest decay (Sobol starts at the stiff corners cost 2x; docs/designs.md)
       candidates: 0
-      starts: 1
-      maxiter: 5
+      starts: 2
+      maxiter: 30
+      xtol: 1.0e-3
     # the orbit of every case (docs/orbits.md); its continuation over Omega: config/continuations.yaml
     taguchi:
       iterations: 60

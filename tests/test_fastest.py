@@ -1,9 +1,11 @@
 """The fastest decay within a stated gain box (flexstudy.design.fastest): BFGS on ln|rho|max with exact gradients."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import flexstudy
 from flexstudy.design.fastest import bfgs_box, check_box, fastest_decay, fastest_table, min_norm_hull
@@ -113,3 +115,49 @@ def test_negative_torque_limit_is_rejected(single_link_arm):
     with pytest.raises(ConfigError, match="fastest_decay.torque_limit"):
         fastest_decay(single_link_arm, math.pi, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0,
                       starts=1, torque_limit=-1.0)
+
+
+# -- the default budget against a larger one ------------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _budget(study: str) -> dict:
+    """The ``fastest_decay`` settings of a study in config/config.yaml, without its box."""
+    spec = dict(yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"][study]["fastest_decay"])
+    spec.pop("box")
+    return spec
+
+
+def _larger(spec: dict) -> dict:
+    """4 x the Sobol candidates (at least 16) and 4 x the starts, the same iterations and xtol."""
+    return {**spec, "candidates": max(4 * spec.get("candidates", 0), 16), "starts": 4 * spec["starts"]}
+
+
+def test_single_link_default_budget_agrees_with_a_larger_one(single_link_arm, designs):
+    """10 pi, from the designed gains: the config's budget and 4 x its candidates and starts give sigma_min within 2 %."""
+    spec = _budget("single_link")
+    cases = {"10pi": designs["10pi"]}
+    a = fastest_table(single_link_arm, cases, box=BOX, **spec).iloc[0]
+    b = fastest_table(single_link_arm, cases, box=BOX, **_larger(spec)).iloc[0]
+    assert a["note"] == "" and b["note"] == ""  # resolved, and stopped on its own
+    assert b["decay_rate"] <= -50.0
+    assert abs(a["decay_rate"] - b["decay_rate"]) <= 0.02 * abs(b["decay_rate"])
+
+
+def test_tr_default_budget_agrees_with_a_larger_one(tr_arm):
+    """T-R at 2 pi, from its design and the paper's gains: the config's budget (two starts) and 16 Sobol
+    candidates with 8 starts give sigma_min within 2 %."""
+    from flexstudy.papers.reference import PAPERS
+
+    spec = _budget("tr_manipulator")
+    box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
+    designed = {"kp1": 9.0949, "kp2": 0.41216, "kd1": 11.25, "kd2": 0.075883}  # the 2 pi Taguchi design
+    paper = PAPERS["tr_2022"]["gains"]["2pi"]
+    w = 2 * math.pi
+    starts = [designed, {n: float(np.clip(paper[n], *box[n])) for n in tr_arm.gain_names}]
+    a = fastest_decay(tr_arm, w, box, starts_from=starts, **spec)
+    b = fastest_decay(tr_arm, w, box, starts_from=starts, **{**_larger(spec), "maxiter": 20})
+    assert a["status"] != "maxiter" and a["resolved"]
+    sa, sb = decay_rate(a["rho_min"], w), decay_rate(b["rho_min"], w)
+    assert abs(sa - sb) <= 0.02 * abs(sb)

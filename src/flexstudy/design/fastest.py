@@ -75,6 +75,9 @@ RESOLUTION = 100.0
 _C1, _C2, _TRIALS = 1e-4, 0.9, 30
 #: Torque limit active within this relative distance.
 _TORQUE_ACTIVE = 1e-2
+#: A start closer than this (max-norm in ln k) to one already picked is skipped: near-equal gain sets (the
+#: designed and the paper's gains often differ by 0.1 %) would spend two starts on one basin.
+DISTINCT_START = 0.05
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -272,7 +275,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     candidates : int
         Sobol points of the box evaluated (values only, one batch) to pick further starts.
     starts : int
-        Start points of the search in all.
+        Start points of the search in all (a point within :data:`DISTINCT_START` in ln k of one
+        already picked is skipped).
     maxiter : int
         BFGS iterations per start.
     xtol : float
@@ -295,7 +299,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         tangents and their refinements), ``iterations``, ``status``, ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
-        ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note``.
+        ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
+        bound: below the resolution or at the iteration limit; empty otherwise).
     """
     from scipy.stats import qmc
 
@@ -355,7 +360,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     for i in order:
         if len(pick) >= starts:
             break
-        if all(np.max(np.abs(pool[i] - pool[j])) > 1e-9 for j in pick):
+        if all(np.max(np.abs(pool[i] - pool[j])) > DISTINCT_START for j in pick):
             pick.append(i)
     X0 = pool[pick]
     if torque_limit is not None:
@@ -383,8 +388,18 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             "engine_calls": count["calls"], "iterations": int(res["iterations"][b]), "status": str(res["status"][b]),
             "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
             "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
-            "note": "" if rho_min >= floor else (f"|rho|max below the engine's resolution ({floor:.0e}): rho_min and "
-                                                 "the decay rate are upper bounds")}
+            "note": _note(rho_min, floor, str(res["status"][b]))}
+
+
+def _note(rho_min: float, floor: float, status: str) -> str:
+    """What a result is when it is not a point where the search stopped on its own: below the engine's
+    resolution, or at the iteration limit (both: rho_min and the decay rate are upper bounds)."""
+    notes = []
+    if rho_min < floor:
+        notes.append(f"|rho|max below the engine's resolution ({floor:.0e})")
+    if status == "maxiter":
+        notes.append("the search stopped at its iteration limit")
+    return "; ".join(notes) + ": rho_min and the decay rate are upper bounds" if notes else ""
 
 
 def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = None, **kw) -> pd.DataFrame:
@@ -403,7 +418,7 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
     DataFrame
         case, omega (rad/s), omega_over_pi, rho_d, decay_rate_d (1/s), rho_max_designed, the gains,
         rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, on_constraint,
-        note (unresolved rho_min), peak_torque (N m, with a torque limit only), active_multipliers, active_moduli, stationarity, status,
+        note (why rho_min is an upper bound, see :func:`fastest_decay`), peak_torque (N m, with a torque limit only), active_multipliers, active_moduli, stationarity, status,
         evaluations (points), engine_calls, liouville_residual, error_estimate.
     """
     rows = []
