@@ -135,11 +135,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweep-points", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-cases", action="store_true", help="only the sweep points")
     args = ap.parse_args()
     ok = total = 0
     default_s = 0.0
     floor = RESOLUTION * FASTEST_TOL
-    for sid, (arm, cases, spec) in paper_cases().items():
+    for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases()).items():
         t0 = time.perf_counter()
         ta = fastest_table(arm, cases, **spec)
         t1 = time.perf_counter()

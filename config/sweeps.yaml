@@ -25,8 +25,8 @@ sweeps:
         reference: {kp1: 20.0, kd1: 6.0}
         # the search's budget (docs/sweeps.md: sigma_min is the best this search finds, not a global bound)
         candidates: 16
-        starts: 2
-        xtol: 0.02
+        starts: 4
+        xtol: 0.001
     efforts: {points: 201, substeps: 8}
     readings:
       largest_payload:

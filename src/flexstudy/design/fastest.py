@@ -99,7 +99,8 @@ def min_norm_hull(V: np.ndarray) -> np.ndarray:
     return x
 
 
-def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol: float = 1e-10):
+def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol: float = 1e-10,
+             indexed: bool = False):
     """Minimise a (possibly nonsmooth) function over a box by BFGS with a weak-Wolfe line search, many starts at once.
 
     Parameters
@@ -118,6 +119,9 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
         A line search that cannot move any variable by more than this stops the start.
     gtol : float
         Norm of the projected gradient at which a start stops (a smooth minimum).
+    indexed : bool
+        Call ``evaluate(X, gradient, rows)`` with the starts' indices ``rows`` (into X0) of the rows of X,
+        for objectives that differ between starts (e.g. one arm per start).
 
     Returns
     -------
@@ -128,7 +132,12 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
     """
     X = np.clip(np.array(X0, dtype=float), lo, hi)
     n, G = X.shape
-    f, g = evaluate(X, True)
+    if indexed:
+        call = evaluate
+    else:
+        def call(X_, gradient, rows):
+            return evaluate(X_, gradient)
+    f, g = call(X, True, np.arange(n))
     f, g = np.asarray(f, dtype=float).copy(), np.asarray(g, dtype=float).copy()
     evals, grads = n, n
     H = np.tile(np.eye(G), (n, 1, 1))
@@ -172,13 +181,13 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
             step = Xt - X[A[P]]
             tiny = np.max(np.abs(step), axis=1) < xtol
             # the value first; the gradient only where the sufficient decrease holds
-            ft = np.asarray(evaluate(Xt, False)[0], dtype=float)
+            ft = np.asarray(call(Xt, False, A[P])[0], dtype=float)
             evals += P.size
             slope0 = np.einsum("ai,ai->a", g[A[P]], step)
             armijo = np.isfinite(ft) & (ft <= f[A[P]] + _C1 * slope0)
             gt = np.zeros_like(Xt)
             if armijo.any():
-                fa, ga = evaluate(Xt[armijo], True)
+                fa, ga = call(Xt[armijo], True, A[P][armijo])
                 ft[armijo], gt[armijo] = fa, ga
                 grads += int(armijo.sum())
             wolfe = armijo & (np.einsum("ai,ai->a", np.where(np.isfinite(gt), gt, 0.0), step) >= _C2 * slope0)

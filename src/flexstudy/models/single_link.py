@@ -90,19 +90,21 @@ class SingleLinkArm(ArmModel):
         g, me, ei = p["gravity"], p["payload_mass"], p["youngs_modulus"] * p["second_moment"]
         qa, qe, qad, qed = q[:, 0], q[:, 1:], qd[:, 0], qd[:, 1:]
         we, wed = qe @ md.X_tip, qed @ md.X_tip
+        qm = qe @ md.m  # (nt, N): m_ee is symmetric, so q_e^T m qd_e = sum(qm * qd_e)
+        ca, sa = np.cos(qa), np.sin(qa)
         b = np.empty_like(q)
         b[:, 0] = (
-            2.0 * (me * we * wed + mu * np.einsum("ti,ij,tj->t", qe, md.m, qed)) * qad
-            + me * g * (l * np.cos(qa) - we * np.sin(qa))
-            + 0.5 * m_oe * g * l * np.cos(qa)
-            - mu * g * np.sin(qa) * (qe @ md.C)
+            2.0 * (me * we * wed + mu * np.sum(qm * qed, axis=1)) * qad
+            + me * g * (l * ca - we * sa)
+            + 0.5 * m_oe * g * l * ca
+            - mu * g * sa * (qe @ md.C)
             + p["drag"] * qad
         )
         gvec = me * md.X_tip + mu * md.C
         b[:, 1:] = (
-            -(qad**2)[:, None] * (me * we[:, None] * md.X_tip + mu * qe @ md.m)
+            -(qad**2)[:, None] * (me * we[:, None] * md.X_tip + mu * qm)
             + ei * qe @ md.k_star
-            + g * np.cos(qa)[:, None] * gvec
+            + g * ca[:, None] * gvec
         )
         if self.geometric_stiffness_on:
             gc, gg, _ = self.axial_force_matrices

@@ -343,11 +343,13 @@ def _tangent(J, prev):
 _MAX_CHORD, _CHORD_RATE = 15, 0.7
 
 
-def _chord(prob, u_pred, normal, tol, jac):
+def _chord(prob, u_pred, normal, tol, jac, anchor=None):
     """Broyden's method from the Jacobian ``jac`` of a nearby point: each iteration integrates the orbit alone
     (about a seventh of the cost of a Newton iteration with the variational equations) and updates the inverse
     of the bordered Jacobian by rank one ("good" Broyden).  Returns (u, iterations) at a point whose joins hold
-    to tol, or (None, iterations) when the joins grow or do not hold after ``_MAX_CHORD`` iterations."""
+    to tol, or (None, iterations) when the joins grow or do not hold after ``_MAX_CHORD`` iterations.
+    ``anchor``: the point of the hyperplane ``normal . (u - anchor) = 0`` (default ``u_pred``)."""
+    anchor = u_pred if anchor is None else anchor
     try:
         H = np.linalg.inv(np.vstack([jac, normal[None]]))
     except np.linalg.LinAlgError:
@@ -358,7 +360,7 @@ def _chord(prob, u_pred, normal, tol, jac):
     R = prob.residual(u)
     if R is None:
         return None, 1
-    g = np.concatenate([R, [0.0]])
+    g = np.concatenate([R, [normal @ (u - anchor)]])
     last = np.inf
     for it in range(1, _MAX_CHORD + 1):
         size = float(np.max(np.abs(g[:-1])))
@@ -372,7 +374,7 @@ def _chord(prob, u_pred, normal, tol, jac):
         R = prob.residual(u)
         if R is None or not np.all(np.isfinite(u)):
             return None, it
-        gn = np.concatenate([R, [normal @ (u - u_pred)]])
+        gn = np.concatenate([R, [normal @ (u - anchor)]])
         Hy = H @ (gn - g)
         den = du @ Hy
         if den != 0.0 and np.isfinite(den):
@@ -382,37 +384,51 @@ def _chord(prob, u_pred, normal, tol, jac):
 
 
 def _correct(prob, u_pred, normal, tol, max_it, jac=None):
-    """The point of the branch on the hyperplane ``normal . (u - u_pred) = 0``: chord iterations with ``jac``
-    when given, then (or else) Newton.  Returns ((u, ev), iterations) or (None, iterations), where ev is the
-    full evaluation at u (its Jacobian for the tangent and the multipliers); the third item says whether the
-    chord iterations converged."""
+    """The point of the branch on the hyperplane ``normal . (u - u_pred) = 0``.
+
+    First Broyden from ``jac`` (a nearby point's Jacobian) when given; else, or if that does not contract,
+    Newton: one full evaluation at the predictor and its Newton step, then Broyden from that fresh Jacobian,
+    and full Newton iterations only if Broyden stalls again.  Returns ((u, ev), iterations, kind) or
+    (None, iterations, kind): ev is the full evaluation at u (its Jacobian for the tangent and the
+    multipliers); kind is ``"chord"`` (Broyden from ``jac``), ``"newton+chord"`` or ``"newton"``."""
     if jac is not None:
         u, its = _chord(prob, u_pred, normal, tol, jac)
         if u is not None:
             ev = prob.evaluate(u)
             if ev is not None and np.max(np.abs(ev["R"])) < tol:
-                return (u, ev), its, True
+                return (u, ev), its, "chord"
     u = u_pred.copy()
+    last = np.inf
     for it in range(1, max_it + 1):
         ev = prob.evaluate(u)
         if ev is None:
-            return None, it, False
+            return None, it, "newton"
         g = np.concatenate([ev["R"], [normal @ (u - u_pred)]])
+        size = float(np.max(np.abs(ev["R"])))
         # converged: the joins hold to tol (scaled) after at least one Newton step; the next step
         # would be of the order of this residual
-        if it > 1 and np.max(np.abs(ev["R"])) < tol:
-            return (u, ev), it, False
+        if it > 1 and size < tol:
+            return (u, ev), it, "newton"
+        if it > 2 and size > 0.5 * last:  # Newton is not converging from this predictor: a smaller step
+            return None, it, "newton"
+        last = size
         try:
             du = np.linalg.solve(np.vstack([ev["J"], normal[None]]), -g)
         except np.linalg.LinAlgError:
-            return None, it, False
+            return None, it, "newton"
         u = u + du
         if not np.all(np.isfinite(u)):
-            return None, it, False
+            return None, it, "newton"
+        if it == 1:  # Broyden from the predictor's own Jacobian
+            uc, its = _chord(prob, u, normal, tol, ev["J"], anchor=u_pred)
+            if uc is not None:
+                evc = prob.evaluate(uc)
+                if evc is not None and np.max(np.abs(evc["R"])) < tol:
+                    return (uc, evc), 1 + its, "newton+chord"
     ev = prob.evaluate(u)
     if ev is not None and np.max(np.abs(ev["R"])) < tol:
-        return (u, ev), max_it, False
-    return None, max_it, False
+        return (u, ev), max_it, "newton"
+    return None, max_it, "newton"
 
 
 def _point_info(prob, u, ev, tangent):
@@ -513,9 +529,9 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
         u_pred = u + ds * t
         # Broyden first unless it failed within the last 3 points (a branch whose Jacobian turns fast with the
         # parameter, e.g. a lightly damped fast mode over a long period, needs Newton at every point)
-        got, its, chord = _correct(prob, u_pred, t, s["corrector_tol"], int(s["max_corrector"]),
-                                   jac if skip_chord == 0 else None)
-        skip_chord = max(skip_chord - 1, 0) if chord or skip_chord else 3
+        got, its, corr = _correct(prob, u_pred, t, s["corrector_tol"], int(s["max_corrector"]),
+                                  jac if skip_chord == 0 else None)
+        skip_chord = max(skip_chord - 1, 0) if corr == "chord" or skip_chord else 3
         if got is None:
             ds *= 0.5
             if ds < s["ds_min"]:
@@ -531,7 +547,7 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
             guess = u + (bound - pu) / (pn - pu) * (un - u)
             e_p = np.zeros_like(u)
             e_p[-1] = 1.0
-            got, its, chord = _correct(prob, guess, e_p, s["corrector_tol"], int(s["max_corrector"]), jac)
+            got, its, corr = _correct(prob, guess, e_p, s["corrector_tol"], int(s["max_corrector"]), jac)
             if got is None:
                 stop = f"left the range (no orbit found at its end {bound:g})"
                 break
@@ -548,14 +564,14 @@ def continue_orbits(make, p0: float, spec: dict, starts, steps: int, *, peak=Non
                     bifs.append(b)
         u, ev, t, mult, psi = un, evn, tn, multn, psin
         jac = ev["J"]
-        record(u, ev, t, mult, its, "chord" if chord else "newton")
-        log.info("point %d: %s = %.8g, |mu|max %.6f, %d %s iterations, ds %.3g, %d steps", len(rows) - 1,
-                 path, ev["p"], float(np.abs(mult[0])), its, "chord" if chord else "Newton", ds, prob.per * K)
+        record(u, ev, t, mult, its, corr)
+        log.info("point %d: %s = %.8g, |mu|max %.6f, %d iterations (%s), ds %.3g, %d steps", len(rows) - 1,
+                 path, ev["p"], float(np.abs(mult[0])), its, corr, ds, prob.per * K)
         if last:
             break
         # step control: chord iterations contract linearly (about ds per iteration), Newton's quadratically
-        grow = (1.6 if its <= 5 else 1.3 if its <= 8 else 1.0) if chord else (1.6 if its <= 3 else 1.3 if its <= 4
-                                                                              else 1.0)
+        grow = (1.6 if its <= 5 else 1.3 if its <= 8 else 1.0) if corr != "newton" else (
+            1.6 if its <= 3 else 1.3 if its <= 4 else 1.0)
         ds = min(ds * grow, s["ds_max"])
         # the states' scale follows the orbit: a component that has grown (or shrunk) by more than 2x since
         # the scale was set is rescaled, so that the arclength keeps measuring relative changes of the orbit

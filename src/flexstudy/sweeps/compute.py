@@ -56,7 +56,7 @@ __all__ = ["NULLABLE", "nearest_design", "compute_points", "compute_block", "DES
 
 log = logging.getLogger(__name__)
 
-FASTEST_DEFAULTS = {"candidates": 16, "starts": 2, "maxiter": 60, "xtol": 1e-2, "seed": 0}
+FASTEST_DEFAULTS = {"candidates": 16, "starts": 2, "maxiter": 60, "xtol": 1e-3, "seed": 0}
 EFFORT_DEFAULTS = {"points": 201, "substeps": 8}
 #: requested accuracy of |rho|max (the engine's tol) for every sweep evaluation
 ENGINE_DEFAULTS = {"tol": 1e-9}
@@ -106,8 +106,12 @@ def reference_gains(sw: Sweep) -> dict:
 
 
 def _fastest(engine, idx, spec, extra_starts=None):
-    """Compass search for the smallest |rho|max in the box, every (point, start) pair in one batch per iteration."""
+    """The smallest |rho|max in the box per point: the best ``starts`` of the reference, the design and
+    ``candidates`` Sobol points (one batched value call), then BFGS with the exact gradient of ln|rho|max in
+    ln k from each (:func:`flexstudy.design.fastest.bfgs_box`), every (point, start) pair in one batch."""
     from scipy.stats import qmc
+
+    from ..design.fastest import bfgs_box
 
     names = engine.names
     s = {**FASTEST_DEFAULTS, **spec}
@@ -135,41 +139,39 @@ def _fastest(engine, idx, spec, extra_starts=None):
     f0 = np.where(np.isfinite(f0), f0, np.inf)
     nst = min(int(s["starts"]), s0)
     order = np.argsort(f0, axis=1, kind="stable")[:, :nst]
-    X = np.take_along_axis(S0, order[:, :, None], axis=1).reshape(p * nst, g)
-    F = np.take_along_axis(f0, order, axis=1).reshape(p * nst)
+    X0 = np.take_along_axis(S0, order[:, :, None], axis=1).reshape(p * nst, g)
     owner = np.repeat(np.arange(p), nst)
-    h = np.full(p * nst, 0.125 * max(float(np.max(hi - lo)), 1e-3))
-    eye = np.vstack([np.eye(g), -np.eye(g)])
     evals = np.full(p, s0)
-    it = 0
-    rows_it = np.zeros(p * nst, dtype=int)  # iterations of each (point, start): its own, not the batch's
-    xtol = float(s["xtol"])
-    while it < int(s["maxiter"]) and np.any(h >= xtol):
-        it += 1
-        act = np.where(h >= xtol)[0]
-        rows_it[act] += 1
-        polls = np.clip(X[act, None, :] + h[act, None, None] * eye[None], lo, hi)
-        rp, _, _ = engine(np.repeat(idx[owner[act]], 2 * g), polls.reshape(-1, g))
-        np.add.at(evals, owner[act], 2 * g)
+
+    def evaluate(X, gradient, rows):
+        at = idx[owner[rows]]
+        np.add.at(evals, owner[rows], 1)
+        if gradient:
+            rho, gr, _, _, _ = engine.gradient(at, X)
+        else:
+            rho, _, _ = engine(at, X)
+            gr = None
         with np.errstate(divide="ignore", invalid="ignore"):
-            fp = np.log(np.maximum(rp, floor)).reshape(len(act), 2 * g)
-        fp = np.where(np.isfinite(fp), fp, np.inf)
-        best = np.argmin(fp, axis=1)
-        fb = fp[np.arange(len(act)), best]
-        better = fb < F[act] - 1e-12
-        X[act[better]] = polls[np.where(better)[0], best[better]]
-        F[act[better]] = fb[better]
-        h[act[~better]] *= 0.5
-    Fm = F.reshape(p, nst)
+            f = np.log(np.maximum(rho, floor))
+        f = np.where(np.isfinite(f), f, np.inf)
+        if gr is not None:  # flat below the resolution; a non-finite gradient stops that start
+            gr = np.where((rho <= floor)[:, None], 0.0, gr)
+            gr = np.where(np.isfinite(gr), gr, 0.0)
+        return f, gr
+
+    res = bfgs_box(evaluate, X0, lo, hi, maxiter=int(s["maxiter"]), xtol=float(s["xtol"]), indexed=True)
+    Fm = np.where(np.isfinite(res["f"]), res["f"], np.inf).reshape(p, nst)
     bi = np.argmin(Fm, axis=1)
-    Xb = X.reshape(p, nst, g)[np.arange(p), bi]
+    Xb = res["X"].reshape(p, nst, g)[np.arange(p), bi]
+    status = res["status"].reshape(p, nst)[np.arange(p), bi]
     rho, liou, steps = engine(idx, Xb)
     at_bound = [",".join(n for i, n in enumerate(names) if Xb[a, i] <= lo[i] + 1e-12 or Xb[a, i] >= hi[i] - 1e-12)
                 for a in range(p)]
     note = [f"|rho|max below the engine's resolution ({floor:.0e}): rho_min and decay_rate_min are upper bounds"
-            if r < floor else "" for r in rho]
+            if r < floor else ("the search stopped at its iteration limit: rho_min and decay_rate_min are upper "
+                               "bounds" if st == "maxiter" else "") for r, st in zip(rho, status)]
     return {"X": Xb, "rho": rho, "liou": liou, "steps": steps, "at_bound": at_bound, "evaluations": evals + 1,
-            "iterations": rows_it.reshape(p, nst).max(axis=1), "note": note}
+            "iterations": res["iterations"].reshape(p, nst).max(axis=1), "note": note}
 
 
 def _efforts(arm, omega, gains, spec):
