@@ -51,7 +51,7 @@ studies:
     # <name>_bifurcations.parquet and results/figures/single_link_continuation_<name>.png
     continuations:
       # the low-damping gains of the parametric-resonance island of the stability map (docs/beyond_the_papers.md)
-      island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0], ds: 0.2, ds_max: 0.5, max_points: 60}
+      island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0], ds: 0.3, ds_max: 0.8, max_points: 60}
       # the designed 10pi gains
       designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0], ds: 0.2, ds_max: 0.5, max_points: 60}
     taguchi:
@@ -111,15 +111,15 @@ studies:
         payload_mass: {range: [0.0, 0.01]} # m_E 0..10 g (the flexible link itself weighs 47 g)
         drag_1: {relative: 0.5}            # alpha1 +-50 %
         drag_2: {relative: 0.5}            # alpha2 +-50 %
-    # start point: the designed gains only, few iterations (no Sobol candidates: a T-R monodromy at
-    # the stiff corners of the box costs ~10x one near the designs, and each gradient ~20x a value)
+    # (a T-R monodromy at the stiff corners of the box costs ~10x one near the designs, a gradient ~20x a value)
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
-      # the designed and the paper's gains, each searched until it stops: the best this budget finds, an
-      # upper bound of the box's fastest decay (Sobol starts at the stiff corners cost 2x; docs/designs.md)
-      candidates: 0
-      starts: 2
-      maxiter: 30
+      # the designed and the paper's gains and the best of 16 Sobol points, 4 starts: a budget whose sigma_min
+      # a 4x larger one matches within 2 % (benchmarks/fastest_budgets.py; Sobol starts at the stiff corners of
+      # the box are what it costs)
+      candidates: 16
+      starts: 4
+      maxiter: 20
       xtol: 1.0e-3
     # the orbit of every case (docs/orbits.md), and its continuation over Omega from the designed 1pi gains
     continuations:

@@ -23,10 +23,12 @@ sweeps:
       fastest:
         box: {kp1: [0.5, 500.0], kd1: [0.1, 100.0]}
         reference: {kp1: 20.0, kd1: 6.0}
-        # the search's budget (docs/sweeps.md: sigma_min is the best this search finds, not a global bound)
+        # the search's budget: BFGS from the 2 best of the reference, the design and 16 Sobol points, until a
+        # step moves no ln k by more than 1e-5 (docs/sweeps.md: two budgets compared)
         candidates: 16
-        starts: 4
-        xtol: 0.001
+        starts: 2
+        xtol: 1.0e-5
+        maxiter: 100
     efforts: {points: 201, substeps: 8}
     readings:
       largest_payload:

@@ -159,3 +159,36 @@ def test_a_growing_orbit_passes_its_hysteresis_folds():
     assert (~pts["stable"]).any() and pts["stable"].iloc[0] and pts["stable"].iloc[-1]
     unstable = pts.loc[~pts["stable"], "parameter"]
     assert unstable.between(p_lo - 1e-6, p_hi + 1e-6).all()
+
+
+def test_branch_points_agree_with_independent_shooting():
+    """The designed-10pi branch of the single-link arm (Table VI gains) over Omega/pi in [9.5, 10.5]: at its
+    points away from the start, the multipliers agree with an independent DOP853 shooting computation at the
+    same Omega (first-order form written in the test, finite-difference monodromy, rtol 1e-11) to 1e-6, and
+    every row's own multiplier error estimate is below the branch's multiplier_tol, 1e-8."""
+    import math
+
+    from flexstudy.papers.reference import PAPERS
+    from flexstudy.response.continuation import arm_continuation
+    from flexstudy.response.orbits import match_multipliers
+    from flexstudy.response.periodic import periodic_response
+    from test_orbits import _independent_shooting
+
+    arm = load_arm(ROOT / "config" / "arms" / "single_link.yaml")
+    gains = PAPERS["single_link_2023"]["gains"]["10pi"]
+    spec = {"parameter": "omega_over_pi", "range": [9.5, 10.5], "ds": 0.3, "ds_max": 0.5, "max_points": 20}
+    b = arm_continuation(arm, 10 * math.pi, gains, "omega_over_pi", spec)
+    pts = b.points
+    assert b.stop == "reached the end of the range, 9.5 | reached the end of the range, 10.5"
+    assert (pts["multiplier_error"] < 1e-8).all()
+    checked = 0
+    for _, row in pts[pts["corrector"] != "start"].iloc[[0, -1]].iterrows():
+        omega = row["parameter"] * math.pi
+        r = periodic_response(arm, omega, gains)
+        x, mult, resid = _independent_shooting(arm, omega, gains, np.concatenate([r.y[0], r.dy[0]]), "DOP853", 8)
+        assert resid < 1e-11
+        branch = np.array([row[f"mu_re_{i}"] + 1j * row[f"mu_im_{i}"] for i in range(1, 2 * arm.n + 1)])
+        assert match_multipliers(branch, mult) < 1e-6
+        assert abs(row["mu_max"] - np.max(np.abs(mult))) < 1e-6
+        checked += 1
+    assert checked == 2

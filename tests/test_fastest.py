@@ -146,8 +146,8 @@ def test_single_link_default_budget_agrees_with_a_larger_one(single_link_arm, de
 
 
 def test_tr_default_budget_agrees_with_a_larger_one(tr_arm):
-    """T-R at 2 pi, from its design and the paper's gains: the config's budget (two starts) and 16 Sobol
-    candidates with 8 starts give sigma_min within 2 %."""
+    """T-R at 2 pi, from its design and the paper's gains: the config's budget and 4 x its Sobol candidates
+    and starts give sigma_min within 2 %."""
     from flexstudy.papers.reference import PAPERS
 
     spec = _budget("tr_manipulator")

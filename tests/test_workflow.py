@@ -138,7 +138,7 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
     assert {r for r in counts if r.startswith("map_figures_")} == {
         f"map_figures_{s}" for s, st in cfg.items() if "stability_map" in st or "omega_sweep" in st}
     # the orbit of every case, and one job per configured continuation
-    assert counts.get("orbit") == sum(len(st["cases"]) for st in cfg.values())
+    assert {r for r in counts if r.startswith("orbits_")} == {f"orbits_{s}" for s in cfg}
     assert {r for r in counts if r.startswith("continuation_") and not r.startswith("continuation_figure_")} == {
         f"continuation_{s}_{n}" for s, st in cfg.items() for n in st.get("continuations", {})}
 
