@@ -114,12 +114,11 @@ studies:
     # (a T-R monodromy at the stiff corners of the box costs ~10x one near the designs, a gradient ~20x a value)
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
-      # the designed and the paper's gains and the best of 16 Sobol points, 4 starts: a budget whose sigma_min
-      # a 4x larger one matches within 2 % (benchmarks/fastest_budgets.py; Sobol starts at the stiff corners of
-      # the box are what it costs)
-      candidates: 16
-      starts: 4
-      maxiter: 20
+      # the designed and the paper's gains, each searched until it stops: the best this budget finds, an
+      # upper bound of the box's fastest decay (at 4pi and 8pi larger budgets find faster decays: docs/designs.md)
+      candidates: 0
+      starts: 2
+      maxiter: 30
       xtol: 1.0e-3
     # the orbit of every case (docs/orbits.md), and its continuation over Omega from the designed 1pi gains
     continuations:

@@ -6,23 +6,30 @@
 orbit_targets = PLAN.orbit_targets
 
 
-rule orbit:
-    input:
-        arm=lambda w: arm_file(w.study),
-        gains="results/{study}/gains/{case}.parquet",
-        periodic="results/{study}/periodic/{case}.parquet",
-    output:
-        orbit="results/{study}/orbits/{case}.parquet",
-        paths="results/{study}/orbit_paths/{case}.parquet",
-    params:
-        case=lambda w: case_settings(w.study, w.case),
-        orbits=lambda w: STUDIES[w.study].get("orbits") or {},
-    log:
-        "logs/{study}/orbit_{case}.log",
-    conda:
-        "../envs/flexstudy.yaml"
-    script:
-        "../scripts/orbit.py"
+for _sid in PLAN.orbit_studies:
+    _cases = [cid for _, cid in cases_of([_sid])]
+
+    # one job per study: an orbit costs 0.1-2 s, less than a job's start (imports, kernel load)
+    rule:
+        name:
+            f"orbits_{_sid}"
+        input:
+            arm=arm_file(_sid),
+            gains=[f"results/{_sid}/gains/{cid}.parquet" for cid in _cases],
+            periodic=[f"results/{_sid}/periodic/{cid}.parquet" for cid in _cases],
+        output:
+            orbits=[f"results/{_sid}/orbits/{cid}.parquet" for cid in _cases],
+            paths=[f"results/{_sid}/orbit_paths/{cid}.parquet" for cid in _cases],
+        params:
+            study=_sid,
+            cases=[case_settings(_sid, cid) for cid in _cases],
+            orbits=STUDIES[_sid].get("orbits") or {},
+        log:
+            f"logs/{_sid}/orbits.log",
+        conda:
+            "../envs/flexstudy.yaml"
+        script:
+            "../scripts/orbit.py"
 
 
 rule orbit_table:
