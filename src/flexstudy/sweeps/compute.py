@@ -15,9 +15,9 @@ scaled reference gain set nearest to it (``rule: scale``).  A point that misses 
 with ``converged = false`` and the reason (target below the fastest decay of the box, no ray of the
 box reaches it, iteration limit, line search).
 
-**fastest**: the smallest :math:`|\\rho|_{\\max}` in the gain box (:mod:`flexstudy.design.fastest`'s
-compass search on :math:`\\ln|\\rho|_{\\max}` in :math:`\\ln k`, from the reference gains, the
-design's gains when designed, and the best points of a fixed scrambled Sobol' set of the box).
+**fastest**: the smallest :math:`|\\rho|_{\\max}` in the gain box (:func:`flexstudy.design.fastest.bfgs_box`:
+BFGS with the exact gradient of :math:`\\ln|\\rho|_{\\max}` in :math:`\\ln k`, from the best of the reference
+gains, the design's gains when designed, and a fixed scrambled Sobol' set of the box).
 
 **evaluate**: :math:`|\\rho|_{\\max}` and :math:`\\sigma` of fixed gains.
 
