@@ -53,7 +53,7 @@ studies:
       # the low-damping gains of the parametric-resonance island of the stability map (docs/beyond_the_papers.md)
       island: {parameter: omega_over_pi, omega_over_pi: 1.0, gains: {kp1: 16.0, kd1: 0.1}, range: [1.0, 3.0], ds: 0.3, ds_max: 0.8, max_points: 60}
       # the designed 10pi gains
-      designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0], ds: 0.2, ds_max: 0.5, max_points: 60}
+      designed_10pi: {parameter: omega_over_pi, case: 10pi, range: [2.0, 14.0], ds: 0.3, ds_max: 0.8, max_points: 60}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6
@@ -122,7 +122,7 @@ studies:
       xtol: 1.0e-3
     # the orbit of every case (docs/orbits.md), and its continuation over Omega from the designed 1pi gains
     continuations:
-      designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.2, ds_max: 0.5, max_points: 60}
+      designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.3, ds_max: 0.8, max_points: 60}
     taguchi:
       iterations: 60
       tolerance: 1.0e-6

@@ -139,7 +139,7 @@ def test_full_config_dry_run_lists_every_stage(tmp_path):
         f"map_figures_{s}" for s, st in cfg.items() if "stability_map" in st or "omega_sweep" in st}
     # the orbit of every case, and one job per configured continuation
     assert {r for r in counts if r.startswith("orbits_")} == {f"orbits_{s}" for s in cfg}
-    assert {r for r in counts if r.startswith("continuation_") and not r.startswith("continuation_figure_")} == {
+    assert {r for r in counts if r.startswith("continuation_") and True} == {
         f"continuation_{s}_{n}" for s, st in cfg.items() for n in st.get("continuations", {})}
 
 
@@ -150,9 +150,10 @@ def test_default_config_runs_the_three_continuation_examples(tmp_path):
     counts = _job_counts(out)
     want = {"continuation_single_link_island", "continuation_single_link_designed_10pi",
             "continuation_tr_manipulator_designed_1pi"}
-    assert {r for r in counts if r.startswith("continuation_") and not r.startswith("continuation_figure_")} == want
-    assert {r for r in counts if r.startswith("continuation_figure_")} == {w.replace("continuation_", "continuation_figure_")
-                                                                        for w in want}
+    assert {r for r in counts if r.startswith("continuation_") and True} == want
+    # one figure job per study draws its orbits' and its continuations' figures
+    assert {r for r in counts if r.startswith("orbit_figures_")} == {"orbit_figures_single_link",
+                                                                    "orbit_figures_tr_manipulator"}
 
 
 def test_configfile_selects_exactly_its_studies_in_an_empty_directory(tmp_path):

@@ -56,33 +56,6 @@ rule orbit_table:
         "../scripts/orbit_table.py"
 
 
-for _sid in PLAN.orbit_studies:
-
-    rule:
-        name:
-            f"orbit_figure_{_sid}"
-        input:
-            paths=case_files("orbit_paths", cases_of([_sid])),
-            table="results/tables/orbits.parquet",
-        output:
-            report(
-                f"results/figures/{_sid}_orbit_deflection.png",
-                caption="../report/orbits.rst",
-                category="Beyond the papers",
-                subcategory="Periodic orbits",
-                labels={"analysis": "orbit deflection", "study": _sid, "output": "figure",
-                        "file": f"{_sid}_orbit_deflection.png"},
-            ),
-        params:
-            study=_sid,
-        log:
-            f"logs/{_sid}/orbit_figure.log",
-        conda:
-            "../envs/flexstudy.yaml"
-        script:
-            "../scripts/orbit_figure.py"
-
-
 for _sid, _name, _spec in PLAN.continuations():
     _files = PLAN.continuation_files(_sid, _name)
 
@@ -109,27 +82,53 @@ for _sid, _name, _spec in PLAN.continuations():
         script:
             "../scripts/continuation.py"
 
+
+# one figure job per study: the orbits' deflection figure and the figure of every continuation of the study
+def _orbit_figure_outputs(sid):
+    out = {}
+    if sid in PLAN.orbit_studies:
+        out["deflection"] = report(
+            f"results/figures/{sid}_orbit_deflection.png", caption="../report/orbits.rst",
+            category="Beyond the papers", subcategory="Periodic orbits",
+            labels={"analysis": "orbit deflection", "study": sid, "output": "figure",
+                    "file": f"{sid}_orbit_deflection.png"})
+    for s_, name, _ in PLAN.continuations():
+        if s_ == sid:
+            out[f"continuation_{name}"] = report(
+                PLAN.continuation_files(sid, name)["figure"], caption="../report/orbits.rst",
+                category="Beyond the papers", subcategory="Periodic orbits",
+                labels={"analysis": f"continuation {name}", "study": sid, "output": "figure",
+                        "file": f"{sid}_continuation_{name}.png"})
+    return out
+
+
+def _continuation_figure_params(sid):
+    return [{"name": name, "branch": PLAN.continuation_files(sid, name)["branch"],
+             "bifurcations": PLAN.continuation_files(sid, name)["bifurcations"],
+             "title": f"{sid}, {name}: |μ|max of the orbit and linearized |ρ|max along {spec['parameter']}",
+             "label": "Ω/π" if spec["parameter"] == "omega_over_pi" else spec["parameter"]}
+            for s_, name, spec in PLAN.continuations() if s_ == sid]
+
+
+for _sid in sorted(set(PLAN.orbit_studies) | {s_ for s_, _, _ in PLAN.continuations()}):
+    _conts = _continuation_figure_params(_sid)
+
     rule:
         name:
-            f"continuation_figure_{_sid}_{_name}"
+            f"orbit_figures_{_sid}"
         input:
-            branch=_files["branch"],
-            bifurcations=_files["bifurcations"],
+            paths=case_files("orbit_paths", cases_of([_sid])) if _sid in PLAN.orbit_studies else [],
+            table="results/tables/orbits.parquet" if _sid in PLAN.orbit_studies else [],
+            branches=[c["branch"] for c in _conts],
+            bifurcations=[c["bifurcations"] for c in _conts],
         output:
-            report(
-                _files["figure"],
-                caption="../report/orbits.rst",
-                category="Beyond the papers",
-                subcategory="Periodic orbits",
-                labels={"analysis": f"continuation {_name}", "study": _sid, "output": "figure",
-                        "file": f"{_sid}_continuation_{_name}.png"},
-            ),
+            **_orbit_figure_outputs(_sid),
         params:
-            title=f"{_sid}, {_name}: |μ|max of the orbit and linearized |ρ|max along {_spec['parameter']}",
-            label="Ω/π" if _spec["parameter"] == "omega_over_pi" else _spec["parameter"],
+            study=_sid,
+            continuations=_conts,
         log:
-            f"logs/{_sid}/continuation_figure_{_name}.log",
+            f"logs/{_sid}/orbit_figures.log",
         conda:
             "../envs/flexstudy.yaml"
         script:
-            "../scripts/continuation_figure.py"
+            "../scripts/orbit_figures.py"

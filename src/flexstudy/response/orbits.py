@@ -332,10 +332,14 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     cols = 1 + 4 * m if variational else 1
     if not variational:
         sref = None
+    # the reference quantities of every stage, each segment's repeated for its `cols` states: one repeat per
+    # run, arranged (steps, S, K cols, .) so that a stage reads a contiguous block
+    rep = [np.ascontiguousarray(np.repeat(v, cols, axis=0).transpose(1, 2, 0, 3)) for v in ref]
+    kx2, kp2 = kx.reshape(_S, K * m), kp.reshape(_S, K * m * m)
     for i in range(steps):
         for s in range(_S):
-            xs = x + h * np.tensordot(_A[s, :s], kx[:s], axes=1) if s else x
-            r = tuple(np.repeat(v[:, i, s], cols, axis=0) for v in ref)
+            xs = x + h * (_A[s, :s] @ kx2[:s]).reshape(K, m) if s else x
+            r = tuple(v[i, s] for v in rep)
             if not variational:
                 kx[s] = field(r, xs.T).T
                 continue
@@ -349,7 +353,7 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
             Fp, Fm = F[:, :, 1:m + 1], F[:, :, m + 1:2 * m + 1]
             F2p, F2m = F[:, :, 2 * m + 1:3 * m + 1], F[:, :, 3 * m + 1:]
             J = ((8.0 * (Fp - Fm) - (F2p - F2m)) / (12.0 * eps[None, :, :])).transpose(1, 0, 2)  # (K, m, m)
-            ps = eye + h * np.tensordot(_A[s, :s], kp[:s], axes=1) if s else np.broadcast_to(eye, (K, m, m))
+            ps = eye + h * (_A[s, :s] @ kp2[:s]).reshape(K, m, m) if s else np.broadcast_to(eye, (K, m, m))
             kp[s] = J @ ps
             kt[s] = np.trace(J, axis1=1, axis2=2)
             if sref is not None:
@@ -359,14 +363,14 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
                 fpl = fp(rp, xs.T)
                 fmi = fm(rm, xs.T)
                 kz[s] = (J @ zs[:, :, None])[:, :, 0] + ((fpl - fmi) / (2.0 * delta)).T
-        x = x + h * np.tensordot(_B, kx, axes=1)
+        x = x + h * (_B @ kx2).reshape(K, m)
         states[:, i + 1] = x
         if not np.all(np.isfinite(x)):
             states[:, i + 1:] = np.nan
             break
         if not variational:
             continue
-        step_phi = eye + h * np.tensordot(_B, kp, axes=1)
+        step_phi = eye + h * (_B @ kp2).reshape(K, m, m)
         phi = step_phi @ phi
         logdet += np.linalg.slogdet(step_phi)[1]
         trace += h * (_B @ kt)
