@@ -178,6 +178,39 @@ class Plan:
         return {"branch": f"{base}.parquet", "bifurcations": f"{base}_bifurcations.parquet",
                 "figure": f"results/figures/{study}_continuation_{name}.png"}
 
+    def orbit_figures(self, study: str) -> dict:
+        """The orbit stage's figures of a study: ``{output name: (file, report labels)}``, the deflection figure
+        (when the study computes orbits) and one per continuation."""
+        out = {}
+        if study in self.orbit_studies:
+            f = f"results/figures/{study}_orbit_deflection.png"
+            out["deflection"] = (f, {"analysis": "orbit deflection", "study": study, "output": "figure",
+                                     "file": f.rsplit("/", 1)[1]})
+        for sid, name, _ in self.continuations():
+            if sid == study:
+                f = self.continuation_files(sid, name)["figure"]
+                out[f"continuation_{name}"] = (f, {"analysis": f"continuation {name}", "study": sid,
+                                                   "output": "figure", "file": f.rsplit("/", 1)[1]})
+        return out
+
+    def continuation_figures(self, study: str) -> list:
+        """What the figure job draws for each continuation of a study: name, branch and bifurcation files,
+        title and parameter label."""
+        out = []
+        for sid, name, spec in self.continuations():
+            if sid == study:
+                files = self.continuation_files(sid, name)
+                out.append({"name": name, "branch": files["branch"], "bifurcations": files["bifurcations"],
+                            "title": f"{sid}, {name}: |μ|max of the orbit and linearized |ρ|max along "
+                                     f"{spec['parameter']}",
+                            "label": "Ω/π" if spec["parameter"] == "omega_over_pi" else spec["parameter"]})
+        return out
+
+    def figure_studies_of_orbits(self) -> list:
+        """Studies with an orbit-stage figure job: those that compute orbits or continue them."""
+        conts = {sid for sid, _, _ in self.continuations()}
+        return [sid for sid in self.studies if sid in self.orbit_studies or sid in conts]
+
     def orbit_targets(self) -> list:
         """Orbits per case, the table "linearized vs orbit", one deflection figure per study, and the
         continuations with their bifurcation tables and figures."""

@@ -84,34 +84,8 @@ for _sid, _name, _spec in PLAN.continuations():
 
 
 # one figure job per study: the orbits' deflection figure and the figure of every continuation of the study
-def _orbit_figure_outputs(sid):
-    out = {}
-    if sid in PLAN.orbit_studies:
-        out["deflection"] = report(
-            f"results/figures/{sid}_orbit_deflection.png", caption="../report/orbits.rst",
-            category="Beyond the papers", subcategory="Periodic orbits",
-            labels={"analysis": "orbit deflection", "study": sid, "output": "figure",
-                    "file": f"{sid}_orbit_deflection.png"})
-    for s_, name, _ in PLAN.continuations():
-        if s_ == sid:
-            out[f"continuation_{name}"] = report(
-                PLAN.continuation_files(sid, name)["figure"], caption="../report/orbits.rst",
-                category="Beyond the papers", subcategory="Periodic orbits",
-                labels={"analysis": f"continuation {name}", "study": sid, "output": "figure",
-                        "file": f"{sid}_continuation_{name}.png"})
-    return out
-
-
-def _continuation_figure_params(sid):
-    return [{"name": name, "branch": PLAN.continuation_files(sid, name)["branch"],
-             "bifurcations": PLAN.continuation_files(sid, name)["bifurcations"],
-             "title": f"{sid}, {name}: |μ|max of the orbit and linearized |ρ|max along {spec['parameter']}",
-             "label": "Ω/π" if spec["parameter"] == "omega_over_pi" else spec["parameter"]}
-            for s_, name, spec in PLAN.continuations() if s_ == sid]
-
-
-for _sid in sorted(set(PLAN.orbit_studies) | {s_ for s_, _, _ in PLAN.continuations()}):
-    _conts = _continuation_figure_params(_sid)
+for _sid in PLAN.figure_studies_of_orbits():
+    _conts = PLAN.continuation_figures(_sid)
 
     rule:
         name:
@@ -122,7 +96,9 @@ for _sid in sorted(set(PLAN.orbit_studies) | {s_ for s_, _, _ in PLAN.continuati
             branches=[c["branch"] for c in _conts],
             bifurcations=[c["bifurcations"] for c in _conts],
         output:
-            **_orbit_figure_outputs(_sid),
+            **{key: report(f, caption="../report/orbits.rst", category="Beyond the papers",
+                           subcategory="Periodic orbits", labels=labels)
+               for key, (f, labels) in PLAN.orbit_figures(_sid).items()},
         params:
             study=_sid,
             continuations=_conts,
