@@ -44,13 +44,17 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
     """
     from matplotlib.patches import Rectangle
 
+    # a fastest decay below the engine's resolution is an upper bound only (its row's reason says so)
+    unresolved = (df["reason"].astype(str).str.contains("below the engine's resolution", regex=False)
+                  if "reason" in df else pd.Series(False, index=df.index))
     df = df.assign(_feasible=feasible(df, include_invalid).astype(float),
-                   _invalid=(df["converged"].astype(bool) & ~feasible(df, False)).astype(float))
+                   _invalid=(df["converged"].astype(bool) & ~feasible(df, False)).astype(float),
+                   _unresolved=unresolved.astype(float))
     facets = sorted(df[facet].unique()) if facet else [None]
     n = len(facets)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
-    fig = Figure(figsize=(3.6 * cols + 0.8, 3.0 * rows + 0.9))
+    fig = Figure(figsize=(3.6 * cols + 0.8, 3.0 * rows + 1.1))
     axs = fig.subplots(rows, cols, squeeze=False)
     ok_all = df[df["_feasible"] > 0.5][color].to_numpy(dtype=float)
     ok_all = ok_all[np.isfinite(ok_all)]
@@ -77,10 +81,16 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
         for i, j in zip(*np.nonzero(inv.to_numpy(dtype=float) > 0.5)):
             ax.add_patch(Rectangle((ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], fill=False, hatch="////",
                                    edgecolor="0.45", linewidth=0.0))
+        unres = sub.pivot_table(index=y, columns=x, values="_unresolved", aggfunc="first").reindex(index=ys,
+                                                                                                columns=xs)
+        U = unres.to_numpy(dtype=float) > 0.5
+        for i, j in zip(*np.nonzero(U)):  # white, dotted: the value is an upper bound, not drawn as a value
+            ax.add_patch(Rectangle((ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], facecolor="w",
+                                   hatch="..", edgecolor="0.55", linewidth=0.0))
         if xs.size > 1 and ys.size > 1:
             if np.any(F > 0.5) and np.any(F < 0.5):
                 ax.contour(xs, ys, F, levels=[0.5], colors="k", linewidths=1.4)
-            if sigma and sigma in sub.columns and sub[sigma].notna().all():
+            if sigma and sigma in sub.columns and sub[sigma].notna().all() and not U.any():
                 S = sub.pivot_table(index=y, columns=x, values=sigma, aggfunc="first").reindex(index=ys, columns=xs)
                 S = S.to_numpy(dtype=float)
                 if np.ptp(S) > 0:
@@ -99,8 +109,12 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
     note = ("grey: target not met / unstable; hatched: outside the model's validity "
             f"({n_inv} point{'s' if n_inv != 1 else ''}{', coloured' if include_invalid else ''})\n"
             "black line: feasibility boundary")
+    n_unres = int(df["_unresolved"].sum())
+    if n_unres:
+        note += (f"\nwhite, dotted: |ρ|max below the engine's resolution, σ_min only an upper bound ({n_unres} "
+                 f"point{'s' if n_unres != 1 else ''})")
     if sigma:
-        note += f"; white: {_label(sigma)} contours"
+        note += f"; white lines: {_label(sigma)} contours"
     fig.suptitle(f"{title}\n{note}" if title else note, fontsize=9)
     return fig
 
