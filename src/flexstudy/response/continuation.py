@@ -12,18 +12,18 @@ equations are the segment joins of :func:`flexstudy.response.orbits.flow`,
 
 with the Jacobian :math:`[\\partial R/\\partial S \\mid \\partial R/\\partial p]` from the
 variational equations (:math:`\\Phi_k` on the block diagonal, :math:`-I` beside it)
-and the parameter sensitivity :math:`\\dot z = Jz + \\partial f/\\partial p` integrated
-with them.
+and :math:`\\partial R/\\partial p` from a central difference of two runs of the orbit alone
+(the derivative of the discrete joins).
 
 Predictor-corrector
 -------------------
 From a point :math:`u_j` with unit tangent :math:`t_j` (the null vector of the
 Jacobian, oriented like :math:`t_{j-1}`), the predictor is :math:`u_j + \\Delta s\\, t_j`
-and the corrector is Newton on :math:`R(u) = 0`, :math:`t_j\\cdot(u - u_{pred}) = 0`
-(Keller's pseudo-arclength), which passes folds.  Step control: a corrector
-that converges in at most 3 iterations grows :math:`\\Delta s` by 1.3 up to
-``ds_max``; one that fails halves it, down to ``ds_min`` (the branch then stops
-with the reason recorded).
+and the corrector solves :math:`R(u) = 0`, :math:`t_j\\cdot(u - u_{pred}) = 0`
+(Keller's pseudo-arclength), which passes folds, by Broyden and Newton stages
+(:func:`_correct`).  Step control: a corrector that converges in few iterations
+grows :math:`\\Delta s` by 1.6 or 1.3 up to ``ds_max``; one that fails halves it,
+down to ``ds_min`` (the branch then stops with the reason recorded).
 
 Bifurcations
 ------------

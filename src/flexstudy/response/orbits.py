@@ -278,7 +278,7 @@ def orbit_problem(arm, omega: float, gains: dict | None, amplitude: float = 1.0)
 
 
 @np.errstate(all="ignore")  # a step count outside the stability region: checked by the callers
-def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=None, variational: bool = True):
+def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, variational: bool = True):
     """Integrate the orbit with its variational equations over the K segments of one period, as one batch.
 
     Segment k covers :math:`\\tau \\in [k/K, (k+1)/K]` with ``steps`` fixed steps of the
@@ -294,11 +294,8 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
         Steps per segment (the period has ``steps * segments``).
     segments : int
         K.
-    sensitivity : tuple (OrbitField, OrbitField, float), optional
-        The fields at parameter :math:`p \\pm \\delta` and :math:`\\delta`: also integrate
-        :math:`\\dot z = J z + \\partial f/\\partial p` (central difference in p), z = 0 at each segment start.
     variational : bool
-        False: the orbit alone (``phi``, ``logdet``, ``trace`` and ``dxdp`` are None), about a tenth
+        False: the orbit alone (``phi``, ``logdet`` and ``trace`` are None), about a tenth
         of the cost for a few hundred segments; for the chord iterations of a corrector.
 
     Returns
@@ -306,20 +303,13 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     dict
         ``x`` (K, m) segment ends, ``phi`` (K, m, m) segment variational matrices,
         ``logdet`` (K,) :math:`\\sum \\ln|\\det|` of the step matrices, ``trace`` (K,)
-        :math:`\\int \\operatorname{tr}J\\,d\\tau`, ``dxdp`` (K, m) or None, ``states``
+        :math:`\\int \\operatorname{tr}J\\,d\\tau`, ``states``
         (K, steps + 1, m) the states at the step ends.
     """
     m, K = field.m, int(segments)
     x = np.array(x0, dtype=float).reshape(K, m)
     h = 1.0 / (steps * K)
     ref = [v.reshape(K, steps, _S, -1) for v in field.nodes(0.0, 1.0, steps * K)]
-    sref = None
-    if sensitivity is not None:
-        fp, fm, delta = sensitivity
-        sref = ([v.reshape(K, steps, _S, -1) for v in fp.nodes(0.0, 1.0, steps * K)],
-                [v.reshape(K, steps, _S, -1) for v in fm.nodes(0.0, 1.0, steps * K)])
-        z = np.zeros((K, m))
-        kz = np.empty((_S, K, m))
     phi = np.broadcast_to(np.eye(m), (K, m, m)).copy()
     logdet = np.zeros(K)
     trace = np.zeros(K)
@@ -330,8 +320,6 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
     kt = np.empty((_S, K))
     eye = np.eye(m)
     cols = 1 + 4 * m if variational else 1
-    if not variational:
-        sref = None
     # the reference quantities of every stage, each segment's repeated for its `cols` states: one repeat per
     # run, arranged (steps, S, K cols, .) so that a stage reads a contiguous block
     rep = [np.ascontiguousarray(np.repeat(v, cols, axis=0).transpose(1, 2, 0, 3)) for v in ref]
@@ -356,13 +344,6 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
             ps = eye + h * (_A[s, :s] @ kp2[:s]).reshape(K, m, m) if s else np.broadcast_to(eye, (K, m, m))
             kp[s] = J @ ps
             kt[s] = np.trace(J, axis1=1, axis2=2)
-            if sref is not None:
-                zs = z + h * np.tensordot(_A[s, :s], kz[:s], axes=1) if s else z
-                rp = tuple(v[:, i, s] for v in sref[0])
-                rm = tuple(v[:, i, s] for v in sref[1])
-                fpl = fp(rp, xs.T)
-                fmi = fm(rm, xs.T)
-                kz[s] = (J @ zs[:, :, None])[:, :, 0] + ((fpl - fmi) / (2.0 * delta)).T
         x = x + h * (_B @ kx2).reshape(K, m)
         states[:, i + 1] = x
         if not np.all(np.isfinite(x)):
@@ -374,12 +355,9 @@ def flow(field: OrbitField, x0, steps: int, segments: int = 1, *, sensitivity=No
         phi = step_phi @ phi
         logdet += np.linalg.slogdet(step_phi)[1]
         trace += h * (_B @ kt)
-        if sref is not None:
-            z = z + h * np.tensordot(_B, kz, axes=1)
     if not variational:
-        return {"x": x, "phi": None, "logdet": None, "trace": None, "dxdp": None, "states": states}
-    return {"x": x, "phi": phi, "logdet": logdet, "trace": trace, "dxdp": z if sref is not None else None,
-            "states": states}
+        return {"x": x, "phi": None, "logdet": None, "trace": None, "states": states}
+    return {"x": x, "phi": phi, "logdet": logdet, "trace": trace, "states": states}
 
 
 def monodromy(phi):
@@ -474,10 +452,10 @@ def _scale(states):
     return np.maximum(amp, 1e-12)
 
 
-def _evaluate(field, S, steps, sensitivity=None):
+def _evaluate(field, S, steps):
     """Segment integration, the join defects R_k = x_k(end) - S_{k+1} and their scaled maximum."""
     K = S.shape[0]
-    run = flow(field, S, steps, K, sensitivity=sensitivity)
+    run = flow(field, S, steps, K)
     if not np.all(np.isfinite(run["x"])) or not np.all(np.isfinite(run["phi"])):
         return run, None, np.inf
     R = run["x"] - np.roll(S, -1, axis=0)
