@@ -2,7 +2,11 @@
 
 Run from the repository root::
 
-    python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0]
+    python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0] [--configfile F] [--study S]
+
+``--configfile`` updates ``config/config.yaml`` with a file key by key, as Snakemake's
+``--configfile`` does (e.g. ``config/fastest.yaml``, the T-R search with its polish); ``--study``
+keeps one study's cases.
 
 With BLAS/OpenMP pinned to one thread:
 
@@ -66,17 +70,25 @@ def larger(spec: dict, xtol_factor: float = 1.0) -> dict:
     out = dict(spec)
     out["candidates"] = max(4 * int(spec.get("candidates", 0)), 64)
     out["starts"] = 4 * int(spec.get("starts", 1))
+    if spec.get("polish"):  # the same polish from the best of B's end points
+        out["polish"] = dict(spec["polish"])
     if xtol_factor != 1.0:
         out["xtol"] = float(spec.get("xtol", FASTEST_DEFAULTS["xtol"])) * xtol_factor
     return out
 
 
-def paper_cases():
+def paper_cases(configfile=None, study=None):
+    from snakemake.utils import update_config
+
     config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    if configfile:
+        update_config(config, yaml.safe_load(Path(configfile).read_text()))
     arms = check_config(config, root=ROOT)
     plan = Plan(config["studies"], arms)
     out = {}
     for sid in plan.fastest_studies:
+        if study and sid != study:
+            continue
         arm, cases = arms[sid], {}
         for cid, c in plan.design_cases(sid).items():
             s = plan.case_settings(sid, cid)
@@ -136,11 +148,13 @@ def main():
     ap.add_argument("--sweep-points", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-cases", action="store_true", help="only the sweep points")
+    ap.add_argument("--configfile", help="a config file updating config/config.yaml key by key")
+    ap.add_argument("--study", help="only this study's cases")
     args = ap.parse_args()
     ok = total = 0
     default_s = 0.0
     floor = RESOLUTION * FASTEST_TOL
-    for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases()).items():
+    for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases(args.configfile, args.study)).items():
         t0 = time.perf_counter()
         ta = fastest_table(arm, cases, **spec)
         t1 = time.perf_counter()

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 import flexstudy
-from flexstudy.design.fastest import bfgs_box, check_box, fastest_decay, fastest_table, min_norm_hull
+from flexstudy.design.fastest import bfgs_box, check_box, check_polish, cma_box, fastest_decay, fastest_table, min_norm_hull
 from flexstudy.design.study import design_gains
 from flexstudy.design.targets import decay_rate
 from flexstudy.errors import ConfigError
@@ -43,6 +43,48 @@ def test_bfgs_box_on_a_nonsmooth_maximum():
     g = np.linspace(-2, 2, 801)
     X = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
     assert res["f"][0] <= f(X)[0].min() + 1e-6
+
+
+def _cusp(X, gradient=True):
+    """|u|^(1/3) + |v|^(1/3) with u = x0 + x1 - 0.1, v = x0 - 2 x1 - 0.5: not Lipschitz at its minimum 0,
+    at (7/30, -2/15), the way |rho|max is where multipliers coalesce; and its gradient."""
+    u, v = X[:, 0] + X[:, 1] - 0.1, X[:, 0] - 2 * X[:, 1] - 0.5
+    du = np.sign(u) / (3 * np.maximum(np.abs(u), 1e-300) ** (2 / 3))
+    dv = np.sign(v) / (3 * np.maximum(np.abs(v), 1e-300) ** (2 / 3))
+    return np.cbrt(np.abs(u)) + np.cbrt(np.abs(v)), np.stack([du + dv, du - 2 * dv], axis=1)
+
+
+def test_cma_box_reaches_the_minimiser_of_a_cusp():
+    """On a cube-root cusp CMA-ES (it ranks values only) reaches the exact minimiser to 1e-6."""
+    lo, hi = np.array([-2.0, -2.0]), np.array([2.0, 2.0])
+    x_star = np.array([7 / 30, -2 / 15])
+    r = cma_box(lambda X: _cusp(X)[0], np.array([1.2, 0.9]), lo, hi, sigma=0.5, evaluations=4000, seed=3)
+    assert np.max(np.abs(r["x"] - x_star)) <= 1e-6
+    assert r["f"] <= 1e-2 and r["f"] == pytest.approx(_cusp(r["x"][None])[0][0])
+    # a box that excludes the minimiser: the result stays inside, within the budget
+    r = cma_box(lambda X: _cusp(X)[0], np.array([0.5, 0.5]), np.array([0.3, -2.0]), hi, sigma=0.3, evaluations=3000)
+    assert r["x"][0] >= 0.3 and r["evaluations"] <= 3000 + 10
+
+
+def test_check_polish_rejects_bad_settings():
+    assert check_polish(None) is None
+    assert check_polish({"starts": 3})["evaluations"] == 3000
+    for bad, key in (({"starts": 0}, "starts"), ({"sigma": -1.0}, "sigma"), ({"evaluations": 2.5}, "evaluations"),
+                     ({"tol": float("nan")}, "tol"), ({"seed": 1}, "seed"), (5, "polish")):
+        with pytest.raises(ConfigError, match=key):
+            check_polish(bad)
+
+
+def test_polish_never_worsens_the_bfgs_result(single_link_arm):
+    """10 pi from (20, 6): with the polish, rho_min is at most the BFGS result at the same starts, and the status
+    says which gave it."""
+    w = 10 * math.pi
+    kw = dict(starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1)
+    a = fastest_decay(single_link_arm, w, BOX, **kw)
+    b = fastest_decay(single_link_arm, w, BOX, polish={"starts": 1, "evaluations": 600}, **kw)
+    assert b["rho_min"] <= a["rho_min"]
+    assert len(b["polished_rho"]) == 1
+    assert b["status"].startswith("cma: ") == (b["rho_min"] < a["rho_min"])
 
 
 def test_min_norm_hull():

@@ -277,9 +277,10 @@ def check_config(config: dict, source: str = "config/config.yaml", root=".") -> 
                 )
         _check_continuations(arm, study, source, where)
         if "fastest_decay" in study:  # every gain in the box, 0 < low < high (the schema checks the types)
-            from .design.fastest import check_box
+            from .design.fastest import check_box, check_polish
 
             check_box(study["fastest_decay"]["box"], arm.gain_names, where=f"{source}: {where}.fastest_decay.box")
+            check_polish(study["fastest_decay"].get("polish"), where=f"{source}: {where}.fastest_decay.polish")
         if "schedule" in study:
             lo, hi = study["schedule"]["omega_over_pi"]
             if not lo < hi:

@@ -19,7 +19,19 @@ of the periodic response:
   ``candidates`` scrambled Sobol points of the box (one batched value call), ``starts`` in all;
 * **torque limit** (optional, N m): a trial point whose periodic response exceeds the limit is
   rejected by the line search (the feasible set is approached from inside);
-* **result**: the best start's point, re-evaluated; which gains sit on a bound, whether the
+* **polish** (optional, ``polish: {starts, evaluations, sigma, tol}``): from the best ``starts``
+  distinct BFGS end points, the covariance-matrix-adaptation evolution strategy (CMA-ES, the
+  maintained ``cma`` package) on the values alone, in the box.  Where several multipliers
+  coalesce at the minimum (a defective monodromy), :math:`|\\rho|_{\\max}` grows like
+  :math:`\\delta^{1/m}` with the distance :math:`\\delta` from the coalescence: it is not
+  Lipschitz, and where BFGS's line search gives up depends on the start and the budget (the T-R
+  study at 4 pi: BFGS stops at sigma = -4.32 1/s, a polish from that end point reaches -5.9).  CMA-ES only ranks values, so it is invariant under any increasing transformation of
+  the objective and treats such a cusp as it treats a cone (it converges linearly on both).
+  It ranks with the engine at ``tol`` (default 1e-6; at most 1e-3 of the best |rho|max BFGS
+  found, at least the search's tolerance: the ranking needs |rho|max to a few digits); its best
+  point is re-evaluated at the search's tolerance and replaces the BFGS point only where it is
+  lower there;
+* **result**: the best point, re-evaluated; which gains sit on a bound, whether the
   torque limit is active (within 1 %), the active multipliers (those within
   :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL` of the largest modulus) and the
   stationarity measure: the norm of the smallest element of the convex hull of the active
@@ -42,7 +54,8 @@ from ..engine.stability import floquet
 from ..errors import ConfigError
 from .targets import decay_rate
 
-__all__ = ["gain_box", "fastest_decay", "fastest_table", "bfgs_box", "min_norm_hull", "check_box"]
+__all__ = ["gain_box", "fastest_decay", "fastest_table", "bfgs_box", "cma_box", "min_norm_hull", "check_box",
+           "check_polish", "POLISH_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +91,8 @@ _TORQUE_ACTIVE = 1e-2
 #: A start closer than this (max-norm in ln k) to one already picked is skipped: near-equal gain sets (the
 #: designed and the paper's gains often differ by 0.1 %) would spend two starts on one basin.
 DISTINCT_START = 0.05
+#: The polish's defaults: end points polished, values per polish, CMA-ES's first step in ln k, the ranking's tol.
+POLISH_DEFAULTS = {"starts": 2, "evaluations": 3000, "sigma": 0.1, "tol": 1e-6}
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -225,6 +240,68 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
     return {"X": X, "f": f, "g": g, "iterations": iters, "status": status, "evaluations": evals, "gradients": grads}
 
 
+def cma_box(values, x0, lo, hi, sigma: float = 0.1, evaluations: int = 3000, seed: int = 1) -> dict:
+    """Minimise a function over a box by CMA-ES from ``x0``, every generation in one batched evaluation.
+
+    Parameters
+    ----------
+    values : callable
+        ``values(X)`` with X (p, G) returns ``f`` (p,); ``inf`` marks an infeasible point.
+    x0 : ndarray, shape (G,)
+        Start (the mean of the first generation), inside the box.
+    lo, hi : ndarray, shape (G,)
+        The box (the ``cma`` package's boundary handling).
+    sigma : float
+        First step size (the same units as ``x``).
+    evaluations : int
+        Largest number of points evaluated.
+    seed : int
+        Seed of the strategy's sampling.
+
+    Returns
+    -------
+    dict
+        ``x`` (G,), ``f`` (its value), ``evaluations``, ``status`` (the strategy's stop reasons, e.g.
+        ``tolx`` or ``maxfevals``: only the latter means the budget, not the method, stopped it).
+    """
+    import cma
+
+    opts = {"bounds": [list(map(float, lo)), list(map(float, hi))], "seed": int(seed), "verbose": -9,
+            "verb_log": 0, "verb_disp": 0, "maxfevals": int(evaluations), "tolx": 1e-12, "tolfun": 1e-13,
+            "tolfunhist": 1e-13}
+    es = cma.CMAEvolutionStrategy(np.clip(np.asarray(x0, dtype=float), lo, hi).tolist(), float(sigma), opts)
+    n = 0
+    while not es.stop():
+        X = np.array(es.ask())
+        f = np.asarray(values(X), dtype=float)
+        n += X.shape[0]
+        es.tell(list(X), np.where(np.isfinite(f), f, 1e300).tolist())
+    x = np.clip(np.asarray(es.result.xbest, dtype=float), lo, hi)
+    return {"x": x, "f": float(es.result.fbest), "evaluations": n, "status": ",".join(sorted(es.stop()))}
+
+
+def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
+    """The polish settings with defaults (:data:`POLISH_DEFAULTS`), None for no polish, or a ConfigError naming the key."""
+    if polish is None or polish is False:
+        return None
+    if not isinstance(polish, dict):
+        raise ConfigError(f"{where}: expected a mapping with keys {sorted(POLISH_DEFAULTS)}; got {polish!r}")
+    extra = sorted(set(polish) - set(POLISH_DEFAULTS))
+    if extra:
+        raise ConfigError(f"{where}: unexpected keys {extra}; expected some of {sorted(POLISH_DEFAULTS)}")
+    out = {**POLISH_DEFAULTS, **polish}
+    for key, low, integer in (("starts", 1, True), ("evaluations", 10, True), ("sigma", 0.0, False), ("tol", 0.0, False)):
+        v = out[key]
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > low - (1 if integer else 0)
+        if integer:
+            ok = ok and float(v) == int(v)
+        if not ok:
+            want = f"an integer >= {low}" if integer else "a number > 0"
+            raise ConfigError(f"{where}.{key}: expected {want}; got {v!r}")
+    out["starts"], out["evaluations"] = int(out["starts"]), int(out["evaluations"])
+    return out
+
+
 def _peak_torque(arm, omega, gains: dict, spec: dict | None = None) -> float:
     """Largest peak actuator torque (N m) of the periodic response for one gain set."""
     from ..response.inverse import inverse_dynamics
@@ -268,7 +345,7 @@ def check_in_box(gains: dict, box: dict, where: str) -> None:
 
 def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int = 64, starts: int = 4,
                   maxiter: int = 100, xtol: float = 1e-6, seed: int = 0, torque_limit: float | None = None,
-                  efforts: dict | None = None, engine: dict | None = None,
+                  efforts: dict | None = None, engine: dict | None = None, polish: dict | None = None,
                   logger: logging.Logger | None = None) -> dict:
     """Smallest :math:`|\\rho|_{\\max}` over a user-stated box of gains at one Omega (module docstring).
 
@@ -299,13 +376,18 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     engine : dict, optional
         ``tol`` of |rho|max (default :data:`FASTEST_TOL`); the objective is
         :math:`\\ln\\max(|\\rho|_{\\max}, 100\\,tol)`, flat where the engine does not resolve it.
+    polish : dict, optional
+        ``starts``, ``evaluations``, ``sigma``, ``tol`` of the CMA-ES polish (module docstring;
+        :data:`POLISH_DEFAULTS`); none by default.
 
     Returns
     -------
     dict
         ``gains``, ``rho_min``, ``liouville_residual``, ``error_estimate``, ``evaluations`` (points
         evaluated), ``gradients`` (of them, with the gradient), ``engine_calls`` (engine solves: values,
-        tangents and their refinements), ``iterations``, ``status``, ``at_bound``
+        tangents and their refinements), ``iterations`` (BFGS's, of the start the result comes from),
+        ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result),
+        ``polished_rho`` (each polish's best |rho|max at its ranking tolerance), ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
         ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
@@ -376,9 +458,42 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         feas = [np.isfinite(evaluate(X0[i:i + 1], False)[0][0]) for i in range(X0.shape[0])]
         if not any(feas):
             raise ConfigError(f"fastest_decay.torque_limit: no start point meets the limit of {torque_limit} N m")
+    polish = check_polish(polish)
     res = bfgs_box(evaluate, X0, lo, hi, maxiter=maxiter, xtol=xtol)
     b = int(np.argmin(res["f"]))
     xb = res["X"][b]
+    status, iterations = str(res["status"][b]), int(res["iterations"][b])
+    polished = []
+    if polish is not None:
+        # the ranking resolves |rho|max to about 1e-3 of the best value found so far, never looser than ``tol``
+        ptol = max(tol, min(float(polish["tol"]), 1e-3 * float(np.exp(res["f"][b]))))
+
+        def ranked(X):
+            k_ = np.exp(X)
+            r_ = floquet(arm, omega, {n: k_[:, i] for i, n in enumerate(names)}, tol=ptol)
+            count["calls"] += 1
+            count["points"] += X.shape[0]
+            f_ = np.log(np.maximum(np.asarray(r_.rho_max, dtype=float), floor))
+            if torque_limit is not None:
+                for j in range(X.shape[0]):
+                    if np.isfinite(f_[j]) and _peak_torque(arm, omega, dict(zip(names, k_[j])), efforts) > torque_limit:
+                        f_[j] = np.inf
+            return f_
+
+        ends = []
+        for i in np.argsort(res["f"], kind="stable").tolist():
+            if len(ends) < polish["starts"] and np.isfinite(res["f"][i]) and \
+                    all(np.max(np.abs(res["X"][i] - res["X"][j])) > DISTINCT_START for j in ends):
+                ends.append(i)
+        for j, i in enumerate(ends):
+            polished.append(cma_box(ranked, res["X"][i], lo, hi, sigma=polish["sigma"],
+                                    evaluations=polish["evaluations"], seed=seed + 1 + j))
+        if polished:
+            Xp = np.array([p_["x"] for p_ in polished])
+            fp = evaluate(Xp, False)[0]  # at the search's tolerance
+            j = int(np.argmin(fp))
+            if fp[j] < res["f"][b]:
+                xb, status, iterations = Xp[j], "cma: " + polished[j]["status"], int(res["iterations"][ends[j]])
     s, k = sens(xb[None])
     gains = {n: float(k[0, i]) for i, n in enumerate(names)}
     rho_min = float(s.rho_max[0])
@@ -391,13 +506,14 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     active = [complex(s.multipliers[0, i]) for i in s.active[0]]
     logger.info("Omega = %.6g rad/s: rho_min = %.10g at %s (%d points, %d engine calls; status %s; at a bound: %s; "
                 "active multipliers %s; stationarity %.2e)", omega, rho_min, gains, count["points"], count["calls"],
-                res["status"][b], at_bound or "none", active, stat)
+                status, at_bound or "none", active, stat)
     return {"gains": gains, "rho_min": rho_min, "liouville_residual": float(s.liouville_residual[0]),
             "error_estimate": float(s.sensitivity.value.error_estimate[0]), "evaluations": count["points"], "gradients": count["gradients"],
-            "engine_calls": count["calls"], "iterations": int(res["iterations"][b]), "status": str(res["status"][b]),
+            "engine_calls": count["calls"], "iterations": iterations, "status": status,
             "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
             "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
-            "note": _note(rho_min, floor, str(res["status"][b]))}
+            "polished_rho": [float(np.exp(p_["f"])) for p_ in polished],
+            "note": _note(rho_min, floor, status)}
 
 
 def _note(rho_min: float, floor: float, status: str) -> str:
@@ -408,6 +524,8 @@ def _note(rho_min: float, floor: float, status: str) -> str:
         notes.append(f"|rho|max below the engine's resolution ({floor:.0e})")
     if status == "maxiter":
         notes.append("the search stopped at its iteration limit")
+    if "maxfevals" in status:
+        notes.append("the polish stopped at its evaluation limit")
     return "; ".join(notes) + ": rho_min and the decay rate are upper bounds" if notes else ""
 
 
