@@ -2,11 +2,11 @@
 
 Run from the repository root::
 
-    python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0] [--configfile F] [--study S]
+    python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0] [--overlay F] [--study S]
 
-``--configfile`` updates ``config/config.yaml`` with a file key by key, as Snakemake's
-``--configfile`` does (e.g. ``config/fastest.yaml``, the T-R search with its polish); ``--study``
-keeps one study's cases.
+``--overlay`` updates ``config/config.yaml`` with a YAML file key by key (e.g.
+``benchmarks/fastest_polish.yaml``, the T-R search with Sobol starts and the CMA-ES polish);
+``--study`` keeps one study's cases.
 
 With BLAS/OpenMP pinned to one thread:
 
@@ -14,7 +14,8 @@ With BLAS/OpenMP pinned to one thread:
   case is designed as the workflow designs it (``flexstudy.design.study.design_gains``, not
   timed), then :func:`flexstudy.design.fastest.fastest_table` runs with the study's
   ``fastest_decay`` settings (the default budget) and with a larger one: 4 x the Sobol
-  candidates (at least 64) and 4 x the starts, the same ``maxiter`` and ``xtol``;
+  candidates (at least 64) and 4 x the starts, the same ``maxiter`` and ``xtol``, and with a
+  polish twice the polished end points, each with twice the population;
 * **sweep points**: ``--sweep-points`` points of ``single_link_length_payload``
   (``config/sweeps.yaml``) drawn with ``--seed``, the sweep's ``fastest`` analysis alone
   (reference and Sobol starts) with the sweep's budget and with 4 x its candidates, 4 x its
@@ -51,7 +52,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from reference_workload import reference_seconds  # noqa: E402
 
 from flexstudy.config import check_config  # noqa: E402
-from flexstudy.design.fastest import FASTEST_TOL, RESOLUTION, fastest_table  # noqa: E402
+from flexstudy.design.fastest import FASTEST_TOL, POLISH_DEFAULTS, RESOLUTION, fastest_table  # noqa: E402
 from flexstudy.design.study import design_gains  # noqa: E402
 from flexstudy.plan import Plan  # noqa: E402
 from flexstudy.sweeps.compute import ENGINE_DEFAULTS, FASTEST_DEFAULTS, compute_points  # noqa: E402
@@ -70,19 +71,20 @@ def larger(spec: dict, xtol_factor: float = 1.0) -> dict:
     out = dict(spec)
     out["candidates"] = max(4 * int(spec.get("candidates", 0)), 64)
     out["starts"] = 4 * int(spec.get("starts", 1))
-    if spec.get("polish"):  # the same polish from the best of B's end points
-        out["polish"] = dict(spec["polish"])
+    if spec.get("polish") is not None:  # twice the polishes, each with twice the population
+        pol = {**POLISH_DEFAULTS, **spec["polish"]}
+        out["polish"] = {**pol, "starts": 2 * pol["starts"], "popsize": 2 * pol["popsize"]}
     if xtol_factor != 1.0:
         out["xtol"] = float(spec.get("xtol", FASTEST_DEFAULTS["xtol"])) * xtol_factor
     return out
 
 
-def paper_cases(configfile=None, study=None):
+def paper_cases(overlay=None, study=None):
     from snakemake.utils import update_config
 
     config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
-    if configfile:
-        update_config(config, yaml.safe_load(Path(configfile).read_text()))
+    if overlay:
+        update_config(config, yaml.safe_load(Path(overlay).read_text()))
     arms = check_config(config, root=ROOT)
     plan = Plan(config["studies"], arms)
     out = {}
@@ -148,13 +150,13 @@ def main():
     ap.add_argument("--sweep-points", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-cases", action="store_true", help="only the sweep points")
-    ap.add_argument("--configfile", help="a config file updating config/config.yaml key by key")
+    ap.add_argument("--overlay", help="a YAML file updating config/config.yaml key by key")
     ap.add_argument("--study", help="only this study's cases")
     args = ap.parse_args()
     ok = total = 0
     default_s = 0.0
     floor = RESOLUTION * FASTEST_TOL
-    for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases(args.configfile, args.study)).items():
+    for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases(args.overlay, args.study)).items():
         t0 = time.perf_counter()
         ta = fastest_table(arm, cases, **spec)
         t1 = time.perf_counter()

@@ -115,8 +115,8 @@ studies:
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
       # the designed and the paper's gains, each searched until it stops: the best this budget finds, an
-      # upper bound of the box's fastest decay (at 4pi and 8pi larger budgets find faster decays; Sobol starts
-      # and the CMA-ES polish: config/fastest.yaml, docs/designs.md)
+      # upper bound of the box's fastest decay (larger budgets, Sobol starts and the CMA-ES polish `polish: {}`
+      # find faster decays at 4pi and 8pi: docs/designs.md)
       candidates: 0
       starts: 2
       maxiter: 30

@@ -68,9 +68,9 @@ def test_cma_box_reaches_the_minimiser_of_a_cusp():
 
 def test_check_polish_rejects_bad_settings():
     assert check_polish(None) is None
-    assert check_polish({"starts": 3})["evaluations"] == 3000
+    assert check_polish({"starts": 3})["evaluations"] == 30000
     for bad, key in (({"starts": 0}, "starts"), ({"sigma": -1.0}, "sigma"), ({"evaluations": 2.5}, "evaluations"),
-                     ({"tol": float("nan")}, "tol"), ({"seed": 1}, "seed"), (5, "polish")):
+                     ({"popsize": 2}, "popsize"), ({"seed": 1}, "seed"), (5, "polish")):
         with pytest.raises(ConfigError, match=key):
             check_polish(bad)
 
@@ -81,7 +81,7 @@ def test_polish_never_worsens_the_bfgs_result(single_link_arm):
     w = 10 * math.pi
     kw = dict(starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1)
     a = fastest_decay(single_link_arm, w, BOX, **kw)
-    b = fastest_decay(single_link_arm, w, BOX, polish={"starts": 1, "evaluations": 600}, **kw)
+    b = fastest_decay(single_link_arm, w, BOX, polish={"starts": 1, "evaluations": 600, "popsize": 8}, **kw)
     assert b["rho_min"] <= a["rho_min"]
     assert len(b["polished_rho"]) == 1
     assert b["status"].startswith("cma: ") == (b["rho_min"] < a["rho_min"])

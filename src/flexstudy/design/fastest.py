@@ -19,18 +19,20 @@ of the periodic response:
   ``candidates`` scrambled Sobol points of the box (one batched value call), ``starts`` in all;
 * **torque limit** (optional, N m): a trial point whose periodic response exceeds the limit is
   rejected by the line search (the feasible set is approached from inside);
-* **polish** (optional, ``polish: {starts, evaluations, sigma, tol}``): from the best ``starts``
+* **polish** (optional, ``polish: {starts, evaluations, sigma, popsize}``): from the best ``starts``
   distinct BFGS end points, the covariance-matrix-adaptation evolution strategy (CMA-ES, the
-  maintained ``cma`` package) on the values alone, in the box.  Where several multipliers
-  coalesce at the minimum (a defective monodromy), :math:`|\\rho|_{\\max}` grows like
-  :math:`\\delta^{1/m}` with the distance :math:`\\delta` from the coalescence: it is not
-  Lipschitz, and where BFGS's line search gives up depends on the start and the budget (the T-R
-  study at 4 pi: BFGS stops at sigma = -4.32 1/s, a polish from that end point reaches -5.9).  CMA-ES only ranks values, so it is invariant under any increasing transformation of
-  the objective and treats such a cusp as it treats a cone (it converges linearly on both).
-  It ranks with the engine at ``tol`` (default 1e-6; at most 1e-3 of the best |rho|max BFGS
-  found, at least the search's tolerance: the ranking needs |rho|max to a few digits); its best
-  point is re-evaluated at the search's tolerance and replaces the BFGS point only where it is
-  lower there;
+  maintained ``cma`` package) on the values alone, in the box, with a large population (32:
+  more global than the package's default of 8, the remedy of IPOP-CMA-ES for many local minima).
+  Where several multipliers coalesce at a minimum (a defective monodromy),
+  :math:`|\\rho|_{\\max}` grows like :math:`\\delta^{1/m}` with the distance :math:`\\delta` from
+  the coalescence: it is not Lipschitz, there are many such narrow minima, and where BFGS's line
+  search gives up depends on the start and the budget (the T-R study at 4 pi: BFGS stops at
+  sigma = -4.32 1/s, the polish from that end point reaches -5.91).  CMA-ES only ranks values,
+  so it is invariant under any increasing transformation of the objective and treats such a cusp
+  as it treats a cone.  It ranks with the engine at a fixed step count (twice the count that met
+  the search's tolerance at its start point: a smooth function of the gains, unlike the adaptive
+  count, and several times cheaper near a coalescence); its best point is re-evaluated at the
+  search's tolerance and replaces the BFGS point only where it is lower there;
 * **result**: the best point, re-evaluated; which gains sit on a bound, whether the
   torque limit is active (within 1 %), the active multipliers (those within
   :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL` of the largest modulus) and the
@@ -91,8 +93,9 @@ _TORQUE_ACTIVE = 1e-2
 #: A start closer than this (max-norm in ln k) to one already picked is skipped: near-equal gain sets (the
 #: designed and the paper's gains often differ by 0.1 %) would spend two starts on one basin.
 DISTINCT_START = 0.05
-#: The polish's defaults: end points polished, values per polish, CMA-ES's first step in ln k, the ranking's tol.
-POLISH_DEFAULTS = {"starts": 2, "evaluations": 3000, "sigma": 0.1, "tol": 1e-6}
+#: The polish's defaults: end points polished, largest number of values per polish, CMA-ES's first step in ln k
+#: and its population.
+POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32}
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -240,7 +243,7 @@ def bfgs_box(evaluate, X0, lo, hi, maxiter: int = 100, xtol: float = 1e-8, gtol:
     return {"X": X, "f": f, "g": g, "iterations": iters, "status": status, "evaluations": evals, "gradients": grads}
 
 
-def cma_box(values, x0, lo, hi, sigma: float = 0.1, evaluations: int = 3000, seed: int = 1) -> dict:
+def cma_box(values, x0, lo, hi, sigma: float = 0.3, evaluations: int = 30000, popsize: int = 32, seed: int = 1) -> dict:
     """Minimise a function over a box by CMA-ES from ``x0``, every generation in one batched evaluation.
 
     Parameters
@@ -255,6 +258,9 @@ def cma_box(values, x0, lo, hi, sigma: float = 0.1, evaluations: int = 3000, see
         First step size (the same units as ``x``).
     evaluations : int
         Largest number of points evaluated.
+    popsize : int
+        Points per generation (the ``cma`` default for G variables is 4 + 3 ln G; a larger population
+        searches more globally, IPOP-CMA-ES's remedy for many local minima).
     seed : int
         Seed of the strategy's sampling.
 
@@ -267,8 +273,8 @@ def cma_box(values, x0, lo, hi, sigma: float = 0.1, evaluations: int = 3000, see
     import cma
 
     opts = {"bounds": [list(map(float, lo)), list(map(float, hi))], "seed": int(seed), "verbose": -9,
-            "verb_log": 0, "verb_disp": 0, "maxfevals": int(evaluations), "tolx": 1e-12, "tolfun": 1e-13,
-            "tolfunhist": 1e-13}
+            "verb_log": 0, "verb_disp": 0, "maxfevals": int(evaluations), "popsize": int(popsize), "tolx": 1e-12,
+            "tolfun": 1e-13, "tolfunhist": 1e-13}
     es = cma.CMAEvolutionStrategy(np.clip(np.asarray(x0, dtype=float), lo, hi).tolist(), float(sigma), opts)
     n = 0
     while not es.stop():
@@ -290,7 +296,7 @@ def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
     if extra:
         raise ConfigError(f"{where}: unexpected keys {extra}; expected some of {sorted(POLISH_DEFAULTS)}")
     out = {**POLISH_DEFAULTS, **polish}
-    for key, low, integer in (("starts", 1, True), ("evaluations", 10, True), ("sigma", 0.0, False), ("tol", 0.0, False)):
+    for key, low, integer in (("starts", 1, True), ("evaluations", 10, True), ("sigma", 0.0, False), ("popsize", 4, True)):
         v = out[key]
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > low - (1 if integer else 0)
         if integer:
@@ -298,7 +304,7 @@ def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
         if not ok:
             want = f"an integer >= {low}" if integer else "a number > 0"
             raise ConfigError(f"{where}.{key}: expected {want}; got {v!r}")
-    out["starts"], out["evaluations"] = int(out["starts"]), int(out["evaluations"])
+    out["starts"], out["evaluations"], out["popsize"] = int(out["starts"]), int(out["evaluations"]), int(out["popsize"])
     return out
 
 
@@ -377,7 +383,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         ``tol`` of |rho|max (default :data:`FASTEST_TOL`); the objective is
         :math:`\\ln\\max(|\\rho|_{\\max}, 100\\,tol)`, flat where the engine does not resolve it.
     polish : dict, optional
-        ``starts``, ``evaluations``, ``sigma``, ``tol`` of the CMA-ES polish (module docstring;
+        ``starts``, ``evaluations``, ``sigma``, ``popsize`` of the CMA-ES polish (module docstring;
         :data:`POLISH_DEFAULTS`); none by default.
 
     Returns
@@ -387,7 +393,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         evaluated), ``gradients`` (of them, with the gradient), ``engine_calls`` (engine solves: values,
         tangents and their refinements), ``iterations`` (BFGS's, of the start the result comes from),
         ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result),
-        ``polished_rho`` (each polish's best |rho|max at its ranking tolerance), ``at_bound``
+        ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
         ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
@@ -465,12 +471,9 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     status, iterations = str(res["status"][b]), int(res["iterations"][b])
     polished = []
     if polish is not None:
-        # the ranking resolves |rho|max to about 1e-3 of the best value found so far, never looser than ``tol``
-        ptol = max(tol, min(float(polish["tol"]), 1e-3 * float(np.exp(res["f"][b]))))
-
-        def ranked(X):
+        def ranked(X, steps):
             k_ = np.exp(X)
-            r_ = floquet(arm, omega, {n: k_[:, i] for i, n in enumerate(names)}, tol=ptol)
+            r_ = floquet(arm, omega, {n: k_[:, i] for i, n in enumerate(names)}, steps=steps)
             count["calls"] += 1
             count["points"] += X.shape[0]
             f_ = np.log(np.maximum(np.asarray(r_.rho_max, dtype=float), floor))
@@ -486,8 +489,15 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                     all(np.max(np.abs(res["X"][i] - res["X"][j])) > DISTINCT_START for j in ends):
                 ends.append(i)
         for j, i in enumerate(ends):
-            polished.append(cma_box(ranked, res["X"][i], lo, hi, sigma=polish["sigma"],
-                                    evaluations=polish["evaluations"], seed=seed + 1 + j))
+            # the ranking's step count: twice what met the search's tolerance at the start (a smooth function of
+            # the gains, unlike the adaptive count; the result is re-evaluated adaptively below)
+            k_ = np.exp(res["X"][i])
+            r_ = floquet(arm, omega, {n: k_[None, g] for g, n in enumerate(names)}, tol=tol)
+            count["calls"] += 1
+            steps = max(64, 2 * int(np.max(r_.steps_used)))
+            polished.append(cma_box(lambda X, steps=steps: ranked(X, steps), res["X"][i], lo, hi,
+                                    sigma=polish["sigma"], evaluations=polish["evaluations"],
+                                    popsize=polish["popsize"], seed=seed + 1 + j))
         if polished:
             Xp = np.array([p_["x"] for p_ in polished])
             fp = evaluate(Xp, False)[0]  # at the search's tolerance
