@@ -87,6 +87,20 @@ def test_polish_never_worsens_the_bfgs_result(single_link_arm):
     assert b["status"].startswith("cma: ") == (b["rho_min"] < a["rho_min"])
 
 
+def test_the_probe_names_a_result_that_is_not_a_minimum(single_link_arm):
+    """One BFGS iteration from (20, 6) at 10 pi stops far from a minimum: gains within 0.05 in ln k decay
+    faster (checked here by an independent scan), and the row's note says so."""
+    w = 10 * math.pi
+    r = fastest_decay(single_link_arm, w, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1,
+                      maxiter=1)
+    x = np.log([r["gains"]["kp1"], r["gains"]["kd1"]])
+    g = np.linspace(-0.05, 0.05, 11)
+    X = np.exp(x + np.stack(np.meshgrid(g, g), -1).reshape(-1, 2))
+    scan = flexstudy.floquet(single_link_arm, w, {"kp1": X[:, 0], "kd1": X[:, 1]}, tol=1e-9).rho_max
+    assert np.min(scan) < r["rho_min"] ** 1.02  # a decay faster by more than 2 % in the neighbourhood
+    assert r["probe_rho"] < r["rho_min"] and "the probe" in r["note"] and "upper bound" in r["note"]
+
+
 def test_min_norm_hull():
     assert np.allclose(min_norm_hull(np.array([[1.0, 1.0], [1.0, -1.0]])), [1.0, 0.0])
     assert np.allclose(min_norm_hull(np.array([[2.0, 0.0]])), [2.0, 0.0])
@@ -151,6 +165,22 @@ def test_fastest_is_rechecked_and_inside_the_box(single_link_arm, table):
 def test_bad_box_is_rejected(box, match):
     with pytest.raises(ConfigError, match=match):
         check_box(box, ["kp1", "kd1"])
+
+
+def test_a_torque_limit_holds_at_the_result_and_in_the_probe(single_link_arm):
+    """10 pi from (20, 6) under a limit below the unconstrained result's peak torque: the result meets it, and
+    the probe counts only gains that meet it."""
+    from flexstudy.design.fastest import _peak_torque
+
+    w = 10 * math.pi
+    kw = dict(starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1, maxiter=5)
+    free = fastest_decay(single_link_arm, w, BOX, **kw)
+    t0, t1 = _peak_torque(single_link_arm, w, kw["starts_from"][0]), _peak_torque(single_link_arm, w, free["gains"])
+    assert t1 > t0  # the unconstrained search raises the peak torque (558 -> 621 N m): a limit between binds
+    limit = 0.5 * (t0 + t1)
+    r = fastest_decay(single_link_arm, w, BOX, torque_limit=limit, **kw)
+    assert r["peak_torque"] <= limit and r["rho_min"] >= free["rho_min"]
+    assert np.isfinite(r["probe_rho"])
 
 
 def test_negative_torque_limit_is_rejected(single_link_arm):

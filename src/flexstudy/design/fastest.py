@@ -33,6 +33,9 @@ of the periodic response:
   the search's tolerance at its start point: a smooth function of the gains, unlike the adaptive
   count, and several times cheaper near a coalescence); its best point is re-evaluated at the
   search's tolerance and replaces the BFGS point only where it is lower there;
+* **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
+  :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
+  :data:`PROBE_AGREE`, the row's ``note`` says the result is not a minimum (an upper bound);
 * **result**: the best point, re-evaluated; which gains sit on a bound, whether the
   torque limit is active (within 1 %), the active multipliers (those within
   :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL` of the largest modulus) and the
@@ -93,6 +96,12 @@ _TORQUE_ACTIVE = 1e-2
 #: A start closer than this (max-norm in ln k) to one already picked is skipped: near-equal gain sets (the
 #: designed and the paper's gains often differ by 0.1 %) would spend two starts on one basin.
 DISTINCT_START = 0.05
+#: The probe of every result: PROBE_POINTS scrambled Sobol points within PROBE_RADIUS (max-norm, ln k) of the
+#: result; a decay faster by more than PROBE_AGREE (relative) there says the result is not a minimum.
+PROBE_POINTS, PROBE_RADIUS, PROBE_AGREE = 64, 0.05, 0.02
+#: CMA-ES stops when its best value has moved by less than this over its recent generations (``tolfunhist``;
+#: in ln|rho|max, i.e. 1e-6 / T in the decay rate).
+TOLFUNHIST = 1e-6
 #: The polish's defaults: end points polished, largest number of values per polish, CMA-ES's first step in ln k
 #: and its population.
 POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32}
@@ -268,13 +277,14 @@ def cma_box(values, x0, lo, hi, sigma: float = 0.3, evaluations: int = 30000, po
     -------
     dict
         ``x`` (G,), ``f`` (its value), ``evaluations``, ``status`` (the strategy's stop reasons, e.g.
-        ``tolx`` or ``maxfevals``: only the latter means the budget, not the method, stopped it).
+        ``tolfunhist`` (the best value stopped moving, :data:`TOLFUNHIST`), ``tolx`` or ``maxfevals``:
+        only the last means the budget, not the method, stopped it).
     """
     import cma
 
     opts = {"bounds": [list(map(float, lo)), list(map(float, hi))], "seed": int(seed), "verbose": -9,
             "verb_log": 0, "verb_disp": 0, "maxfevals": int(evaluations), "popsize": int(popsize), "tolx": 1e-12,
-            "tolfun": 1e-13, "tolfunhist": 1e-13}
+            "tolfun": 1e-9, "tolfunhist": TOLFUNHIST}
     es = cma.CMAEvolutionStrategy(np.clip(np.asarray(x0, dtype=float), lo, hi).tolist(), float(sigma), opts)
     n = 0
     while not es.stop():
@@ -393,7 +403,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         evaluated), ``gradients`` (of them, with the gradient), ``engine_calls`` (engine solves: values,
         tangents and their refinements), ``iterations`` (BFGS's, of the start the result comes from),
         ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result),
-        ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``at_bound``
+        ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``probe_rho`` (the
+        smallest |rho|max of the probe, module docstring), ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
         ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
@@ -511,6 +522,16 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     grads = s.active_gradients[0] * k[0][None, :] / rho_min  # in ln k
     free = np.array([n not in at_bound for n in names])
     stat = float(np.linalg.norm(min_norm_hull(grads[:, free]))) if free.any() else 0.0
+    # the probe: a brute force at random gains near the result (one batched value call)
+    P = np.clip(xb + (2 * qmc.Sobol(d=G, scramble=True, seed=seed + 7).random(PROBE_POINTS) - 1) * PROBE_RADIUS, lo, hi)
+    kprobe = np.exp(P)  # not counted in ``evaluations`` (the search's points): a check of its result
+    fprobe = np.log(np.maximum(np.asarray(floquet(arm, omega, {n: kprobe[:, i] for i, n in enumerate(names)},
+                                                  tol=tol).rho_max, dtype=float), floor))
+    if torque_limit is not None:  # only gains within the torque limit count
+        for j in np.where(fprobe < math.log(max(float(s.rho_max[0]), floor)))[0].tolist():
+            if _peak_torque(arm, omega, dict(zip(names, kprobe[j])), efforts) > torque_limit:
+                fprobe[j] = np.inf
+    probe_rho = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float("nan")
     torque = _peak_torque(arm, omega, gains, efforts) if torque_limit is not None else float("nan")
     on_constraint = bool(torque_limit is not None and torque >= (1 - _TORQUE_ACTIVE) * torque_limit)
     active = [complex(s.multipliers[0, i]) for i in s.active[0]]
@@ -523,13 +544,17 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
             "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
             "polished_rho": [float(np.exp(p_["f"])) for p_ in polished],
-            "note": _note(rho_min, floor, status)}
+            "probe_rho": probe_rho, "note": _note(rho_min, floor, status, probe_rho)}
 
 
-def _note(rho_min: float, floor: float, status: str) -> str:
+def _note(rho_min: float, floor: float, status: str, probe_rho: float = float("nan")) -> str:
     """What a result is when it is not a point where the search stopped on its own: below the engine's
-    resolution, or at the iteration limit (both: rho_min and the decay rate are upper bounds)."""
+    resolution, at the iteration or evaluation limit, or beaten by the probe (rho_min and the decay rate are
+    then upper bounds)."""
     notes = []
+    if rho_min >= floor and np.isfinite(probe_rho) and math.log(max(probe_rho, floor)) < (1 + PROBE_AGREE) * math.log(rho_min):
+        notes.append(f"gains within {PROBE_RADIUS:g} in ln k decay faster by "
+                     f"{100 * (math.log(max(probe_rho, floor)) / math.log(rho_min) - 1):.1f} % (the probe): not a minimum")
     if rho_min < floor:
         notes.append(f"|rho|max below the engine's resolution ({floor:.0e})")
     if status == "maxiter":
@@ -556,6 +581,7 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
         case, omega (rad/s), omega_over_pi, rho_d, decay_rate_d (1/s), rho_max_designed, the gains,
         rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, on_constraint,
         note (why rho_min is an upper bound, see :func:`fastest_decay`), peak_torque (N m, with a torque limit only), active_multipliers, active_moduli, stationarity, status,
+        probe_decay_rate (1/s, the fastest decay of the probe near the result),
         evaluations (points), engine_calls, liouville_residual, error_estimate.
     """
     rows = []
@@ -577,6 +603,7 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
                    active_multipliers=len(res["active"]),
                    active_moduli=",".join(f"{abs(z):.10g}" for z in res["active"]),
                    stationarity=float(res["stationarity"]), status=res["status"],
+                   probe_decay_rate=float(decay_rate(res["probe_rho"], c["omega"])),
                    evaluations=int(res["evaluations"]), engine_calls=int(res["engine_calls"]),
                    liouville_residual=res["liouville_residual"], error_estimate=res["error_estimate"])
         rows.append(row)
