@@ -201,7 +201,8 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
     ----------
     fastest : DataFrame
         ``fastest_decay.parquet`` of one study (omega_over_pi, rho_min, rho_d, rho_max_designed,
-        decay_rate, decay_rate_d; with ``valid``, the rows outside the model are crossed out in red).
+        decay_rate, decay_rate_d; with ``valid``, the rows outside the model are crossed out in red; with
+        ``note``, the rows whose rho_min is an upper bound carry an open orange triangle).
     schedule : DataFrame, optional
         The study's schedule, whose target :math:`\\rho_d(\\Omega)` is drawn for comparison.
     """
@@ -223,6 +224,14 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
                 y = f["rho_min"] if a is ax else f["decay_rate"]
                 a.plot(w[bad], np.asarray(y)[bad], linestyle="none", marker="x", color="C3", markersize=9,
                        label="outside the model's validity (row's invalid_reason)" if a is ax else None)
+        if "note" in f.columns and (f["note"].fillna("") != "").any():
+            # rows whose rho_min is only an upper bound (the row's note: unresolved, a search limit, the probe)
+            ub = (f["note"].fillna("") != "").to_numpy()
+            for a in (ax, ax2):
+                y = f["rho_min"] if a is ax else f["decay_rate"]
+                a.plot(w[ub], np.asarray(y)[ub], linestyle="none", marker="v", markerfacecolor="white",
+                       markeredgecolor="C1", markersize=9, zorder=5,
+                       label="an upper bound (row's note)" if a is ax else None)
         for x, y, c in zip(w, f["rho_min"], f["case"]):
             ax.annotate(c, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         _plain(ax)
