@@ -29,10 +29,11 @@ of the periodic response:
   search gives up depends on the start and the budget (the T-R study at 4 pi: BFGS stops at
   sigma = -4.32 1/s, the polish from that end point reaches -5.91).  CMA-ES only ranks values,
   so it is invariant under any increasing transformation of the objective and treats such a cusp
-  as it treats a cone.  It ranks with the engine at a fixed step count (twice the count that met
-  the search's tolerance at its start point: a smooth function of the gains, unlike the adaptive
-  count, and several times cheaper near a coalescence); its best point is re-evaluated at the
-  search's tolerance and replaces the BFGS point only where it is lower there;
+  as it treats a cone.  It ranks with the engine at a fixed step count (the smallest
+  :math:`64\\cdot 2^j` that gives |rho|max at its start to :data:`RANK_RTOL` of the adaptive
+  value: a smooth function of the gains, unlike the adaptive count, which grows near a
+  coalescence); its best point is re-evaluated at the search's tolerance and replaces the BFGS
+  point only where it is lower there;
 * **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
   :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
   :data:`PROBE_AGREE`, the row's ``note`` says the result is not a minimum (an upper bound);
@@ -99,6 +100,9 @@ DISTINCT_START = 0.05
 #: The probe of every result: PROBE_POINTS scrambled Sobol points within PROBE_RADIUS (max-norm, ln k) of the
 #: result; a decay faster by more than PROBE_AGREE (relative) there says the result is not a minimum.
 PROBE_POINTS, PROBE_RADIUS, PROBE_AGREE = 64, 0.05, 0.02
+#: The polish ranks at the smallest step count 64 * 2^j (at most MAX_RANK_STEPS) whose |rho|max at its start
+#: agrees with the adaptive value to RANK_RTOL.
+RANK_RTOL, MAX_RANK_STEPS = 1e-6, 8192
 #: CMA-ES stops when its best value has moved by less than this over its recent generations (``tolfunhist``;
 #: in ln|rho|max, i.e. 1e-6 / T in the decay rate).
 TOLFUNHIST = 1e-6
@@ -404,7 +408,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         tangents and their refinements), ``iterations`` (BFGS's, of the start the result comes from),
         ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result),
         ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``probe_rho`` (the
-        smallest |rho|max of the probe, module docstring), ``at_bound``
+        smallest |rho|max of the probe, floored at the resolution like the objective; the result's own
+        where no probe point meets the torque limit), ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
         ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
@@ -500,12 +505,19 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                     all(np.max(np.abs(res["X"][i] - res["X"][j])) > DISTINCT_START for j in ends):
                 ends.append(i)
         for j, i in enumerate(ends):
-            # the ranking's step count: twice what met the search's tolerance at the start (a smooth function of
-            # the gains, unlike the adaptive count; the result is re-evaluated adaptively below)
-            k_ = np.exp(res["X"][i])
-            r_ = floquet(arm, omega, {n: k_[None, g] for g, n in enumerate(names)}, tol=tol)
+            # the ranking's step count: the smallest 64 * 2^j whose |rho|max at the start agrees with the
+            # adaptive value to RANK_RTOL (a fixed count is a smooth function of the gains, unlike the adaptive
+            # one, and near a coalescence far cheaper; the result is re-evaluated adaptively below)
+            g_ = {n: np.exp(res["X"][i])[None, g] for g, n in enumerate(names)}
+            ref = float(floquet(arm, omega, g_, tol=tol).rho_max[0])
             count["calls"] += 1
-            steps = max(64, 2 * int(np.max(r_.steps_used)))
+            steps = 64
+            while steps < 2 * MAX_RANK_STEPS:
+                count["calls"] += 1
+                if abs(float(floquet(arm, omega, g_, steps=steps).rho_max[0]) / ref - 1.0) <= RANK_RTOL:
+                    break
+                steps *= 2
+            steps = min(steps, MAX_RANK_STEPS)
             polished.append(cma_box(lambda X, steps=steps: ranked(X, steps), res["X"][i], lo, hi,
                                     sigma=polish["sigma"], evaluations=polish["evaluations"],
                                     popsize=polish["popsize"], seed=seed + 1 + j))
@@ -531,7 +543,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         for j in np.where(fprobe < math.log(max(float(s.rho_max[0]), floor)))[0].tolist():
             if _peak_torque(arm, omega, dict(zip(names, kprobe[j])), efforts) > torque_limit:
                 fprobe[j] = np.inf
-    probe_rho = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float("nan")
+    # no probe point within the torque limit: the result's own value (nothing faster was found)
+    probe_rho = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float(s.rho_max[0])
     torque = _peak_torque(arm, omega, gains, efforts) if torque_limit is not None else float("nan")
     on_constraint = bool(torque_limit is not None and torque >= (1 - _TORQUE_ACTIVE) * torque_limit)
     active = [complex(s.multipliers[0, i]) for i in s.active[0]]
