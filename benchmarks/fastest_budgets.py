@@ -4,9 +4,9 @@ Run from the repository root::
 
     python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0] [--overlay F] [--study S]
 
-``--overlay`` updates ``config/config.yaml`` with a YAML file key by key (e.g.
-``benchmarks/fastest_polish.yaml``, the T-R search with Sobol starts and the CMA-ES polish);
-``--study`` keeps one study's cases.
+``--overlay`` updates ``config/config.yaml`` with a YAML file key by key; ``--study`` keeps one
+study's cases, and runs them also where the study's ``fastest_decay`` is switched off
+(``enabled: false``, the T-R study of the default config).
 
 With BLAS/OpenMP pinned to one thread:
 
@@ -88,9 +88,8 @@ def paper_cases(overlay=None, study=None):
     arms = check_config(config, root=ROOT)
     plan = Plan(config["studies"], arms)
     out = {}
-    for sid in plan.fastest_studies:
-        if study and sid != study:
-            continue
+    # a study named by --study runs even where its fastest_decay is switched off (``enabled: false``)
+    for sid in [study] if study else plan.fastest_studies:
         arm, cases = arms[sid], {}
         for cid, c in plan.design_cases(sid).items():
             s = plan.case_settings(sid, cid)
@@ -99,7 +98,9 @@ def paper_cases(overlay=None, study=None):
             cases[cid] = {"omega": c["omega"], "rho_d": c["rho_d"], "paper": c["paper"],
                           "designed": {k: float(g[k].iloc[0]) for k in arm.gain_names},
                           "rho_max": float(g["rho_max"].iloc[0])}
-        out[sid] = (arm, cases, dict(config["studies"][sid]["fastest_decay"]))
+        spec = dict(config["studies"][sid]["fastest_decay"])
+        spec.pop("enabled", None)
+        out[sid] = (arm, cases, spec)
     return out
 
 

@@ -198,6 +198,7 @@ def _budget(study: str) -> dict:
     """The ``fastest_decay`` settings of a study in config/config.yaml, without its box."""
     spec = dict(yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"][study]["fastest_decay"])
     spec.pop("box")
+    spec.pop("enabled", None)
     return spec
 
 
@@ -217,9 +218,9 @@ def test_single_link_default_budget_agrees_with_a_larger_one(single_link_arm, de
     assert abs(a["decay_rate"] - b["decay_rate"]) <= 0.02 * abs(b["decay_rate"])
 
 
-def test_tr_default_budget_agrees_with_a_larger_one(tr_arm):
-    """T-R at 2 pi, from its design and the paper's gains: the config's budget and 4 x its Sobol candidates
-    and starts give sigma_min within 2 %."""
+def test_tr_config_budget_agrees_with_a_larger_one(tr_arm):
+    """T-R at 2 pi, from its design and the paper's gains: the config's settings (switched off in the default
+    run; BFGS, then the CMA-ES polish) and 4 x their Sobol candidates and starts give sigma_min within 2 %."""
     from flexstudy.papers.reference import PAPERS
 
     spec = _budget("tr_manipulator")

@@ -11,6 +11,7 @@ sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])
 arm = load_arm(sm.input.arm)
 spec = dict(sm.params.spec)
+spec.pop("enabled", None)
 cases = {}
 for (cid, c), gpath, lpath in zip(sm.params.cases.items(), sm.input.gains, sm.input.levels):
     row = read_parquet(gpath)
