@@ -114,8 +114,8 @@ studies:
     # (a T-R monodromy at the stiff corners of the box costs ~10x one near the designs, a gradient ~20x a value)
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
-      # Off in the default run: its minima lie where multipliers coalesce, BFGS alone stops 20-30 % short of
-      # them at 4pi and 8pi, and the CMA-ES polish that reaches them costs about 45 s for the five cases
+      # Off in the default run: its minima lie where multipliers coalesce, BFGS alone stops 13-26 % short of
+      # them, and the CMA-ES polish that reaches them costs about 2.5 minutes for the five cases
       # (docs/designs.md).  `enabled: true` (or delete the line) runs it.
       enabled: false
       candidates: 16
