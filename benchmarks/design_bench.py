@@ -10,7 +10,8 @@ Measures, with BLAS/OpenMP pinned to one thread (best of ``--reps`` runs, CPU an
   the Taguchi design at 2 pi (the seed design is computed first and not timed);
 * 1000 robustness samples (E +-10 %, payload 0..0.2 kg or 0..0.01 kg, joint drag +-50 %) of one
   designed case per arm: single-link 10 pi, T-R pi (its Taguchi design computed first, not timed);
-* the fastest-decay search of those two cases with the default config's settings.
+* the fastest-decay search of those two cases with small fixed budgets (single-link 16 Sobol points, 2 starts,
+  30 iterations; T-R 1 start, 5 iterations; no polish).
 
 Targets: schedule <= 10 s, 1000 samples <= 2 s per case.  The last line is
 ``schedule_s=<x> robustness_sl_s=<y> robustness_tr_s=<z>`` (best CPU seconds).
