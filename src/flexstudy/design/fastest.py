@@ -440,22 +440,30 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         count["gradients"] += X.shape[0]
         return s, k
 
+    def over_torque(k, f):
+        """``f`` with inf where the gains (rows of ``k``) exceed the torque limit."""
+        if torque_limit is not None:
+            for b in range(k.shape[0]):
+                if np.isfinite(f[b]) and _peak_torque(arm, omega, dict(zip(names, k[b])), efforts) > torque_limit:
+                    f[b] = np.inf
+        return f
+
+    def values(X, counted=True, **how):
+        """The objective ln max(|rho|max, floor) at the rows of X, the engine run as ``how`` says (tol or steps)."""
+        k = np.exp(X)
+        r = floquet(arm, omega, {n: k[:, i] for i, n in enumerate(names)}, **how)
+        if counted:
+            count["calls"] += 1
+            count["points"] += X.shape[0]
+        return np.log(np.maximum(np.asarray(r.rho_max, dtype=float), floor))
+
     def evaluate(X, gradient=True):
         if gradient:
             s, k = sens(X)
             f = np.log(np.maximum(s.rho_max, floor))
             g = np.where((s.rho_max > floor)[:, None], s.gradient * k / s.rho_max[:, None], 0.0)
-        else:
-            k = np.exp(X)
-            r = floquet(arm, omega, {n: k[:, i] for i, n in enumerate(names)}, tol=tol)
-            count["calls"] += 1
-            count["points"] += X.shape[0]
-            f, g = np.log(np.maximum(np.asarray(r.rho_max, dtype=float), floor)), None
-        if torque_limit is not None:
-            for b in range(X.shape[0]):
-                if np.isfinite(f[b]) and _peak_torque(arm, omega, dict(zip(names, k[b])), efforts) > torque_limit:
-                    f[b] = np.inf
-        return f, g
+            return over_torque(k, f), g
+        return over_torque(np.exp(X), values(X, tol=tol)), None
 
     fixed = [np.clip(np.log([float(s_[n]) for n in names]), lo, hi) for s_ in starts_from if s_]
     pool = np.vstack(fixed + [lo + qmc.Sobol(d=G, scramble=True, seed=seed).random(int(candidates)) * (hi - lo)]
@@ -488,16 +496,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     polished = []
     if polish is not None:
         def ranked(X, steps):
-            k_ = np.exp(X)
-            r_ = floquet(arm, omega, {n: k_[:, i] for i, n in enumerate(names)}, steps=steps)
-            count["calls"] += 1
-            count["points"] += X.shape[0]
-            f_ = np.log(np.maximum(np.asarray(r_.rho_max, dtype=float), floor))
-            if torque_limit is not None:
-                for j in range(X.shape[0]):
-                    if np.isfinite(f_[j]) and _peak_torque(arm, omega, dict(zip(names, k_[j])), efforts) > torque_limit:
-                        f_[j] = np.inf
-            return f_
+            return over_torque(np.exp(X), values(X, steps=steps))
 
         ends = []
         for i in np.argsort(res["f"], kind="stable").tolist():
@@ -536,9 +535,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     stat = float(np.linalg.norm(min_norm_hull(grads[:, free]))) if free.any() else 0.0
     # the probe: a brute force at random gains near the result (one batched value call)
     P = np.clip(xb + (2 * qmc.Sobol(d=G, scramble=True, seed=seed + 7).random(PROBE_POINTS) - 1) * PROBE_RADIUS, lo, hi)
-    kprobe = np.exp(P)  # not counted in ``evaluations`` (the search's points): a check of its result
-    fprobe = np.log(np.maximum(np.asarray(floquet(arm, omega, {n: kprobe[:, i] for i, n in enumerate(names)},
-                                                  tol=tol).rho_max, dtype=float), floor))
+    kprobe = np.exp(P)
+    fprobe = values(P, counted=False, tol=tol)  # not counted in ``evaluations`` (the search's points): a check of it
     if torque_limit is not None:  # only gains within the torque limit count
         for j in np.where(fprobe < math.log(max(float(s.rho_max[0]), floor)))[0].tolist():
             if _peak_torque(arm, omega, dict(zip(names, kprobe[j])), efforts) > torque_limit:
