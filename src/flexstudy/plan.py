@@ -69,8 +69,8 @@ class Plan:
         self.figure_studies = [sid for sid, s in st.items() if s.get("figures")]
         self.schedule_studies = [sid for sid in st if "schedule" in st[sid]]
         self.robust_studies = [sid for sid in st if self.robust_cases(sid)]
-        self.fastest_studies = [sid for sid in st if (st[sid].get("fastest_decay") or {}).get("enabled", True)
-                                and "fastest_decay" in st[sid]]
+        self.fastest_studies = [sid for sid in st if "fastest_decay" in st[sid]
+                                and (st[sid]["fastest_decay"] or {}).get("enabled", True)]
 
     # -- lookups -----------------------------------------------------------------------------------
 
