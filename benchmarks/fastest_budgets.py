@@ -25,8 +25,11 @@ sigma_min (1/s) is compared through the objective of the search, ln max(|rho|max
 |rho|max below the engine's resolution (100 x ``tol``) is not resolved, and two budgets that both
 reach it agree.  Printed per row: both sigma_min, ``unresolved`` flags, the relative difference
 and whether it is within 2 %; then the times (``time.perf_counter``) of both budgets and their
-ratio to ``benchmarks/reference_workload.py`` measured in the same run.  The last line is
-``within_2pct=<rows>/<rows> default_s=<x> reference_s=<y>``.
+ratio to ``benchmarks/reference_workload.py`` measured in the same run.  A paper case whose row under
+budget A is named a needle (its ``note``: gains within 1e-6 in ln k decay more than 2 % slower, so where the
+search stops on it decides its value) is marked ``needle``.  The last line is
+``within_2pct=<rows>/<rows> needles=<rows> neither=<rows> default_s=<x> reference_s=<y>``, where
+``neither`` counts the rows that are neither within 2 % nor named needles.
 """
 
 from __future__ import annotations
@@ -126,24 +129,26 @@ def sweep_rows(n: int, seed: int):
     rows = []
     for (_, ra), (_, rb) in zip(a.iterrows(), b.iterrows()):
         label = f"l={ra['length']:.3g} m, m_E={ra['payload_mass']:.3g} kg, {ra['omega_over_pi']:g}pi"
-        rows.append((label, float(ra["omega"]), float(ra["rho_min"]), float(rb["rho_min"]), floor))
+        rows.append((label, float(ra["omega"]), float(ra["rho_min"]), float(rb["rho_min"]), floor, False))
     return rows, t1 - t0, t2 - t1, sw.analyses["fastest"], swb.analyses["fastest"]
 
 
 def show(title, rows, budget_a, budget_b):
     print(f"\n{title}\n  budget A: {budget_a}\n  budget B: {budget_b}")
     print(f"  {'case':<44} {'sigma_min A':>12} {'sigma_min B':>12} {'rel. diff':>10}  within 2 %")
-    ok = 0
-    for label, omega, ra, rb, floor in rows:
+    ok = needles = neither = 0
+    for label, omega, ra, rb, floor, needle in rows:
         sa, sb = resolved_sigma(ra, omega, floor), resolved_sigma(rb, omega, floor)
         rel = abs(sa - sb) / max(abs(sa), abs(sb))
         ok += rel <= AGREE
+        needles += needle
+        neither += rel > AGREE and not needle
         raw = ""
         if min(ra, rb) < floor:  # the unresolved values themselves (upper bounds)
             raw = f"  unresolved: A {'yes' if ra < floor else 'no'} ({math.log(ra) * omega / (2 * math.pi):.2f}), " \
                   f"B {'yes' if rb < floor else 'no'} ({math.log(rb) * omega / (2 * math.pi):.2f})"
-        print(f"  {label:<44} {sa:12.3f} {sb:12.3f} {100 * rel:9.2f}%  {rel <= AGREE}{raw}")
-    return ok
+        print(f"  {label:<44} {sa:12.3f} {sb:12.3f} {100 * rel:9.2f}%  {rel <= AGREE}{raw}{'  needle' if needle else ''}")
+    return ok, needles, neither
 
 
 def main():
@@ -154,7 +159,7 @@ def main():
     ap.add_argument("--overlay", help="a YAML file updating config/config.yaml key by key")
     ap.add_argument("--study", help="only this study's cases")
     args = ap.parse_args()
-    ok = total = 0
+    counts, total = np.zeros(3, dtype=int), 0
     default_s = 0.0
     floor = RESOLUTION * FASTEST_TOL
     for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases(args.overlay, args.study)).items():
@@ -166,19 +171,20 @@ def main():
         t2 = time.perf_counter()
         default_s += t1 - t0
         rows = [(f"{sid} {ra['case']} ({ra['status']}; {rb['status']})", ra["omega"], ra["rho_min"], rb["rho_min"],
-                 floor) for (_, ra), (_, rb) in zip(ta.iterrows(), tb.iterrows())]
-        ok += show(f"{sid}: fastest_table, {len(rows)} cases", rows, spec, big)
+                 floor, "needle" in ra["note"]) for (_, ra), (_, rb) in zip(ta.iterrows(), tb.iterrows())]
+        counts += show(f"{sid}: fastest_table, {len(rows)} cases", rows, spec, big)
         total += len(rows)
         print(f"  time: A {t1 - t0:.2f} s, B {t2 - t1:.2f} s")
     if args.sweep_points:
         rows, sa, sb, ba, bb = sweep_rows(args.sweep_points, args.seed)
-        ok += show(f"sweep {SWEEP}: fastest analysis, {len(rows)} points (seed {args.seed})", rows, ba, bb)
+        counts += show(f"sweep {SWEEP}: fastest analysis, {len(rows)} points (seed {args.seed})", rows, ba, bb)
         total += len(rows)
         print(f"  time: A {sa:.2f} s, B {sb:.2f} s")
     ref = reference_seconds()
     print(f"\nreference workload {ref:.3f} s; default budget of the paper cases {default_s:.2f} s "
           f"= {default_s / ref:.1f} x the reference")
-    print(f"within_2pct={ok}/{total} default_s={default_s:.2f} reference_s={ref:.3f}")
+    ok, needles, neither = counts.tolist()
+    print(f"within_2pct={ok}/{total} needles={needles} neither={neither} default_s={default_s:.2f} reference_s={ref:.3f}")
 
 
 if __name__ == "__main__":

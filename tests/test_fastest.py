@@ -101,6 +101,53 @@ def test_the_probe_names_a_result_that_is_not_a_minimum(single_link_arm):
     assert r["probe_rho"] < r["rho_min"] and "the probe" in r["note"] and "upper bound" in r["note"]
 
 
+def _slowest_near(arm, w, gains, radius, n=32, seed=5):
+    """The slowest decay (1/s) at n uniform random gain sets within ``radius`` (max-norm, ln k) of ``gains``:
+    an independent sample, not the search's Sobol points."""
+    names = list(arm.gain_names)
+    x = np.log([gains[k] for k in names])
+    X = np.exp(x + np.random.default_rng(seed).uniform(-radius, radius, (n, len(names))))
+    rho = flexstudy.floquet(arm, w, {k: X[:, i] for i, k in enumerate(names)}, tol=1e-9).rho_max
+    return decay_rate(float(np.max(rho)), w)
+
+
+def test_the_note_names_a_needle_and_only_a_needle():
+    """The needle clause follows its definition: ln of the slowest |rho|max within 1e-6 above 0.98 ln rho_min;
+    never for an unresolved or an unstable rho_min."""
+    from flexstudy.design.fastest import _note
+
+    assert "a needle" in _note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.97)
+    assert _note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.99) == ""
+    assert "a needle" not in _note(1e-8, 1e-7, "gradient", needle_rho=1e-5)  # unresolved: its own note
+    assert _note(1.5, 1e-7, "gradient", needle_rho=2.0) == ""
+
+
+def test_a_coalescence_minimum_of_the_tr_arm_is_named_a_needle(tr_arm):
+    """T-R at pi, from gains where four multipliers nearly coalesce (|rho|max 1.7e-7, found by a large CMA-ES
+    budget): an independent random sample within 1e-6 in ln k decays more than 2 % slower, and the row says it is
+    a needle."""
+    w = math.pi
+    box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
+    start = {"kp1": 29.98535971686007, "kp2": 0.14557824910071096, "kd1": 12.972143175172883, "kd2": 0.02319414965956139}
+    r = fastest_decay(tr_arm, w, box, starts_from=[start], candidates=0, starts=1, maxiter=2)
+    s = decay_rate(r["rho_min"], w)
+    assert _slowest_near(tr_arm, w, r["gains"], 1e-6) > 0.98 * s
+    assert "a needle" in r["note"] and r["rho_min"] < r["needle_rho"] <= r["tolerant_rho"]
+
+
+def test_a_meeting_of_two_multipliers_is_no_needle(single_link_arm):
+    """The single-link 10 pi minimum from (20, 6): the same independent sample within 1e-6 changes its decay by
+    less than 2 %, and the row does not call it a needle; within 0.1 % of the gains the decay is slower, and the
+    row's tolerant value agrees with an independent sample of that neighbourhood."""
+    w = 10 * math.pi
+    q = fastest_decay(single_link_arm, w, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1)
+    s = decay_rate(q["rho_min"], w)
+    assert _slowest_near(single_link_arm, w, q["gains"], 1e-6) < 0.98 * s
+    assert "a needle" not in q["note"]
+    st = decay_rate(q["tolerant_rho"], w)
+    assert s < st == pytest.approx(_slowest_near(single_link_arm, w, q["gains"], 1e-3, n=256), rel=0.05)
+
+
 def test_min_norm_hull():
     assert np.allclose(min_norm_hull(np.array([[1.0, 1.0], [1.0, -1.0]])), [1.0, 0.0])
     assert np.allclose(min_norm_hull(np.array([[2.0, 0.0]])), [2.0, 0.0])

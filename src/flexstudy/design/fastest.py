@@ -37,6 +37,12 @@ of the periodic response:
 * **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
   :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
   :data:`PROBE_AGREE`, the row's ``note`` says the result is not a minimum (an upper bound);
+* **tolerance checks**: the slowest decay at :data:`PROBE_POINTS` random gains within
+  :data:`TOLERANCE_RADIUS` in :math:`\\ln k` of the result (relative changes of 0.1 %: what gains
+  held to 0.1 % can count on) and within :data:`NEEDLE_RADIUS` (one batched value call).  A minimum
+  where multipliers coalesce is the tip of a needle; where even :data:`NEEDLE_RADIUS` makes the decay
+  slower by more than :data:`NEEDLE_AGREE`, the needle is narrower than any search resolves, where
+  the search stops on it decides the value found, and the row's ``note`` says so;
 * **result**: the best point, re-evaluated; which gains sit on a bound, whether the
   torque limit is active (within 1 %), the active multipliers (those within
   :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL` of the largest modulus) and the
@@ -100,6 +106,11 @@ DISTINCT_START = 0.05
 #: The probe of every result: PROBE_POINTS scrambled Sobol points within PROBE_RADIUS (max-norm, ln k) of the
 #: result; a decay faster by more than PROBE_AGREE (relative) there says the result is not a minimum.
 PROBE_POINTS, PROBE_RADIUS, PROBE_AGREE = 64, 0.05, 0.02
+#: The tolerance checks of every result, PROBE_POINTS scrambled Sobol points each (max-norm, ln k): the slowest
+#: decay within TOLERANCE_RADIUS (relative gain changes of 0.1 %: what gains held to 0.1 % can count on), and
+#: within NEEDLE_RADIUS, where a decay slower by more than NEEDLE_AGREE says the minimum is a needle narrower than
+#: any search resolves (where the search stops on it decides the value found).
+TOLERANCE_RADIUS, NEEDLE_RADIUS, NEEDLE_AGREE = 1e-3, 1e-6, 0.02
 #: The polish ranks at the smallest step count 64 * 2^j (at most MAX_RANK_STEPS) whose |rho|max at its start
 #: agrees with the adaptive value to RANK_RTOL.
 RANK_RTOL, MAX_RANK_STEPS = 1e-6, 8192
@@ -409,7 +420,9 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result),
         ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``probe_rho`` (the
         smallest |rho|max of the probe, floored at the resolution like the objective; the result's own
-        where no probe point meets the torque limit), ``at_bound``
+        where no probe point meets the torque limit), ``tolerant_rho`` and ``needle_rho`` (the largest
+        |rho|max of the tolerance checks within :data:`TOLERANCE_RADIUS` and :data:`NEEDLE_RADIUS`, floored
+        likewise), ``at_bound``
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
         ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
@@ -543,6 +556,11 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                 fprobe[j] = np.inf
     # no probe point within the torque limit: the result's own value (nothing faster was found)
     probe_rho = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float(s.rho_max[0])
+    # the tolerance checks: the slowest decay at random gains within TOLERANCE_RADIUS and NEEDLE_RADIUS (one
+    # batched value call; values only: the torque limit does not enter a question about the decay's sensitivity)
+    U = 2 * qmc.Sobol(d=G, scramble=True, seed=seed + 11).random(PROBE_POINTS) - 1
+    fq = values(np.clip(np.vstack([xb + U * TOLERANCE_RADIUS, xb + U * NEEDLE_RADIUS]), lo, hi), counted=False, tol=tol)
+    tolerant_rho, needle_rho = (float(np.exp(np.max(f_))) for f_ in np.split(fq, 2))
     torque = _peak_torque(arm, omega, gains, efforts) if torque_limit is not None else float("nan")
     on_constraint = bool(torque_limit is not None and torque >= (1 - _TORQUE_ACTIVE) * torque_limit)
     active = [complex(s.multipliers[0, i]) for i in s.active[0]]
@@ -555,13 +573,27 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
             "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
             "polished_rho": [float(np.exp(p_["f"])) for p_ in polished],
-            "probe_rho": probe_rho, "note": _note(rho_min, floor, status, probe_rho)}
+            "probe_rho": probe_rho, "tolerant_rho": tolerant_rho, "needle_rho": needle_rho,
+            "note": _note(rho_min, floor, status, probe_rho, needle_rho)}
 
 
-def _note(rho_min: float, floor: float, status: str, probe_rho: float = float("nan")) -> str:
+def _note(rho_min: float, floor: float, status: str, probe_rho: float = float("nan"),
+          needle_rho: float = float("nan")) -> str:
     """What a result is when it is not a point where the search stopped on its own: below the engine's
     resolution, at the iteration or evaluation limit, or beaten by the probe (rho_min and the decay rate are
-    then upper bounds)."""
+    then upper bounds); and whether it is a needle (gains within :data:`NEEDLE_RADIUS` in ln k decay slower by
+    more than :data:`NEEDLE_AGREE`: where the search stops on it decides the value)."""
+    bound = _bound_note(rho_min, floor, status, probe_rho)
+    needle = ""
+    if floor <= rho_min < 1 and np.isfinite(needle_rho) and \
+            math.log(max(needle_rho, floor)) > (1 - NEEDLE_AGREE) * math.log(rho_min):
+        needle = (f"a needle: gains within {NEEDLE_RADIUS:g} in ln k decay up to "
+                  f"{100 * (1 - math.log(max(needle_rho, floor)) / math.log(rho_min)):.1f} % slower: where the search "
+                  f"stops on it decides the decay rate found")
+    return "; ".join(n for n in (bound, needle) if n)
+
+
+def _bound_note(rho_min: float, floor: float, status: str, probe_rho: float) -> str:
     notes = []
     if rho_min >= floor and np.isfinite(probe_rho) and math.log(max(probe_rho, floor)) < (1 + PROBE_AGREE) * math.log(rho_min):
         notes.append(f"gains within {PROBE_RADIUS:g} in ln k decay faster by "
@@ -592,7 +624,9 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
         case, omega (rad/s), omega_over_pi, rho_d, decay_rate_d (1/s), rho_max_designed, the gains,
         rho_min, decay_rate (1/s, of rho_min), box_<gain>_low / _high, at_bound, on_constraint,
         note (why rho_min is an upper bound, see :func:`fastest_decay`), peak_torque (N m, with a torque limit only), active_multipliers, active_moduli, stationarity, status,
-        probe_decay_rate (1/s, the fastest decay of the probe near the result),
+        probe_decay_rate (1/s, the fastest decay of the probe near the result), tolerant_decay_rate and
+        needle_decay_rate (1/s, the slowest decay within :data:`TOLERANCE_RADIUS` and :data:`NEEDLE_RADIUS`
+        in ln k of the result),
         evaluations (points), engine_calls, liouville_residual, error_estimate.
     """
     rows = []
@@ -615,6 +649,8 @@ def fastest_table(arm, cases: dict, box: dict, logger: logging.Logger | None = N
                    active_moduli=",".join(f"{abs(z):.10g}" for z in res["active"]),
                    stationarity=float(res["stationarity"]), status=res["status"],
                    probe_decay_rate=float(decay_rate(res["probe_rho"], c["omega"])),
+                   tolerant_decay_rate=float(decay_rate(res["tolerant_rho"], c["omega"])),
+                   needle_decay_rate=float(decay_rate(res["needle_rho"], c["omega"])),
                    evaluations=int(res["evaluations"]), engine_calls=int(res["engine_calls"]),
                    liouville_residual=res["liouville_residual"], error_estimate=res["error_estimate"])
         rows.append(row)

@@ -202,7 +202,8 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
     fastest : DataFrame
         ``fastest_decay.parquet`` of one study (omega_over_pi, rho_min, rho_d, rho_max_designed,
         decay_rate, decay_rate_d; with ``valid``, the rows outside the model are crossed out in red; with
-        ``note``, the rows whose rho_min is an upper bound carry an open orange triangle).
+        ``note``, the rows whose rho_min is an upper bound or a needle carry an open orange triangle; with
+        ``tolerant_decay_rate``, the slowest decay within 0.1 % of the fastest gains is drawn beside it).
     schedule : DataFrame, optional
         The study's schedule, whose target :math:`\\rho_d(\\Omega)` is drawn for comparison.
     """
@@ -225,19 +226,23 @@ def fig_fastest_decay(fastest: pd.DataFrame, schedule: pd.DataFrame | None = Non
                 a.plot(w[bad], np.asarray(y)[bad], linestyle="none", marker="x", color="C3", markersize=9,
                        label="outside the model's validity (row's invalid_reason)" if a is ax else None)
         if "note" in f.columns and (f["note"].fillna("") != "").any():
-            # rows whose rho_min is only an upper bound (the row's note: unresolved, a search limit, the probe)
+            # rows whose rho_min is only an upper bound (the row's note: unresolved, a search limit, the probe) or a
+            # needle whose depth moves with the search budget
             ub = (f["note"].fillna("") != "").to_numpy()
             for a in (ax, ax2):
                 y = f["rho_min"] if a is ax else f["decay_rate"]
                 a.plot(w[ub], np.asarray(y)[ub], linestyle="none", marker="v", markerfacecolor="white",
                        markeredgecolor="C1", markersize=9, zorder=5,
-                       label="an upper bound (row's note)" if a is ax else None)
+                       label="an upper bound or a needle (row's note)" if a is ax else None)
         for x, y, c in zip(w, f["rho_min"], f["case"]):
             ax.annotate(c, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         _plain(ax)
         ax.set_ylabel(r"$|\rho|_{\max}$ (–)")
         ax.legend(fontsize=7)
         ax2.plot(w, f["decay_rate"], color="C0", marker="o", linewidth=1.4, label=r"$\sigma_{\min} = \ln\rho_{\min}/T$")
+        if "tolerant_decay_rate" in f.columns:
+            ax2.plot(w, f["tolerant_decay_rate"], color="C0", marker=".", linestyle=":", linewidth=1.2,
+                     label=r"slowest decay with the gains within 0.1 %")
         ax2.plot(w, f["decay_rate_d"], color="k", marker="s", linestyle="--", linewidth=1.0, label=r"$\sigma_d = \ln\rho_d/T$")
         ax2.axhline(0.0, color="C3", linestyle=":", linewidth=1.2)
         ax2.set_ylabel(r"decay rate $\sigma$ (1/s)")
