@@ -114,15 +114,15 @@ studies:
     # (a T-R monodromy at the stiff corners of the box costs ~10x one near the designs, a gradient ~20x a value)
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
-      # Off in the default run: its minima lie where multipliers coalesce, BFGS alone stops 13-26 % short of
-      # them, and the CMA-ES polish that reaches them costs about 2.5 minutes for the five cases
+      # Off in the default run: its minima lie where multipliers coalesce (needles), BFGS alone stops 13-26 %
+      # short of them, and the CMA-ES polish that reaches them costs about 3 minutes for the five cases
       # (docs/designs.md).  `enabled: true` (or delete the line) runs it.
       enabled: false
       candidates: 16
       starts: 2
       maxiter: 30
       xtol: 1.0e-3
-      polish: {starts: 1}   # CMA-ES, population 32, from the best BFGS end point
+      polish: {starts: 1, popsize: 64}   # CMA-ES from the best BFGS end point
     # the orbit of every case (docs/orbits.md), and its continuation over Omega from the designed 1pi gains
     continuations:
       designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.3, ds_max: 0.8, max_points: 60}

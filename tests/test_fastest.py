@@ -135,6 +135,23 @@ def test_a_coalescence_minimum_of_the_tr_arm_is_named_a_needle(tr_arm):
     assert "a needle" in r["note"] and r["rho_min"] < r["needle_rho"] <= r["tolerant_rho"]
 
 
+def test_the_tr_pi_box_holds_a_decay_below_the_search_resolution(tr_arm):
+    """docs/designs.md: at T-R pi, gains inside the box where four multipliers coalesce give |rho|max = 3.2e-8,
+    below the search's resolution (100 x 1e-9), so the fastest decay there is at most -8.06 1/s and the rows of
+    both budgets (-7.1 and -7.8 1/s) are upper bounds.  Checked by two methods other than the search's: magnus6 at
+    a fixed 65536 steps and the periodic Schur moduli of the adaptive magnus4 step maps."""
+    g = {"kp1": 29.984400821116612, "kp2": 0.14558637952209616, "kd1": 12.97207956731102, "kd2": 0.02319482418304391}
+    box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
+    assert all(box[k][0] < v < box[k][1] for k, v in g.items())
+    G = {k: [v] for k, v in g.items()}
+    six = flexstudy.floquet(tr_arm, math.pi, G, steps=65536, method="magnus6")
+    schur = flexstudy.floquet(tr_arm, math.pi, G, tol=1e-11, all_multipliers=True)
+    for rho in (six.rho_max[0], float(np.exp(np.max(schur.log_moduli[0])))):
+        assert rho < 1e-7
+    assert schur.moduli_residual[0] < 1e-9
+    assert np.sort(np.exp(schur.log_moduli[0]))[-4] > 0.9 * np.exp(np.max(schur.log_moduli[0]))  # four coalesce
+
+
 def test_a_meeting_of_two_multipliers_is_no_needle(single_link_arm):
     """The single-link 10 pi minimum from (20, 6): the same independent sample within 1e-6 changes its decay by
     less than 2 %, and the row does not call it a needle; within 0.1 % of the gains the decay is slower, and the
