@@ -208,8 +208,8 @@ def test_design_rows_get_validity_from_a_grid_independent_response():
     """with_validity on design rows: the 201-point peaks agree with a 1601-point response to 1e-3
     (the peak of a smooth periodic signal sampled on a grid of h is low by O(h^2)); an unstable row
     (no damping on the hub) is judged on K_ee alone with null deflection, stress and residual."""
-    from flexstudy.response.periodic import periodic_response
-    from flexstudy.validity import validity_of_response, with_validity
+    from flexstudy.response.periodic import periodic_response, with_validity
+    from flexstudy.validity import validity_of_response
 
     d = read_yaml(ARMS / "single_link.yaml")
     d["parameters"]["drag"] = 0.0

@@ -51,7 +51,7 @@ from .errors import ConfigError
 
 __all__ = ["THRESHOLDS", "COLUMNS", "NULLABLE", "STIFFNESS_POINTS", "RESPONSE_DEFAULTS", "Section",
            "resolve_thresholds", "sections", "stiffness_history", "validity_measures", "validity_of_response",
-           "validity_of_table", "judge", "with_validity", "with_stiffness_validity"]
+           "validity_of_table", "judge", "as_row", "with_stiffness_validity"]
 
 #: the validity thresholds (dimensionless, each in (0, 1]): the largest peak tip deflection over the
 #: link length, and the largest peak root bending stress over the yield strength (where known)
@@ -63,7 +63,7 @@ COLUMNS = ("k_ee_min", "k_ee_negative_fraction", "peak_deflection_ratio", "peak_
 NULLABLE = ("peak_deflection_ratio", "peak_root_stress", "stress_ratio")
 #: uniform time nodes over [0, T) on which K_ee(t) is evaluated
 STIFFNESS_POINTS = 4096
-#: the periodic response of a design row's validity (:func:`with_validity`): output points over [0, T]
+#: the periodic response of a design row's validity (:func:`flexstudy.response.periodic.with_validity`): output points over [0, T]
 #: and Magnus steps between them (raised by the engine's stiffness rule), as the sweeps' efforts
 RESPONSE_DEFAULTS = {"points": 201, "substeps": 8}
 
@@ -265,63 +265,12 @@ def validity_of_table(arm, omega: float, periodic, thresholds: dict | None = Non
     """:func:`validity_measures` of a periodic table (:func:`flexstudy.design.study.periodic_table`: columns
     ``y<i>``, the elastic coordinates after the actuated ones)."""
     cols = [f"y{i + 1}" for i in range(arm.n_actuated, arm.n)]
-    return _nulls(validity_measures(arm, omega, periodic[cols].to_numpy(dtype=float), resolve_thresholds(thresholds)))
+    return as_row(validity_measures(arm, omega, periodic[cols].to_numpy(dtype=float), resolve_thresholds(thresholds)))
 
 
-def _nulls(v: dict) -> dict:
+def as_row(v: dict) -> dict:
+    """The validity columns (:data:`COLUMNS`) of :func:`validity_measures`' result, None as NaN (a table row)."""
     return {k: (np.nan if v[k] is None else v[k]) for k in COLUMNS}
-
-
-def with_validity(df, arm, thresholds: dict | None = None, points: int | None = None, substeps: int | None = None):
-    """``df`` (one design per row: ``omega`` or ``omega_over_pi``, the gains ``arm.gain_names``) with the
-    validity columns of each row's periodic response (:data:`COLUMNS`) and, if ``df`` has none, its
-    ``periodicity_residual``.
-
-    A row whose closed loop has no periodic response (:math:`|\\rho|_{\\max} \\ge 1`, or too
-    ill-conditioned) is judged on :math:`K_{ee}` alone (deflection, stress and residual null).
-
-    Parameters
-    ----------
-    df : DataFrame
-    arm : ArmModel
-    thresholds : dict, optional
-        As for :func:`resolve_thresholds` (validated here).
-    points, substeps : int, optional
-        Of the periodic response (default :data:`RESPONSE_DEFAULTS`).
-
-    Returns
-    -------
-    DataFrame
-        A copy of ``df`` with the new columns.
-    """
-    import pandas as pd
-
-    from .errors import FlexStudyError
-    from .response.periodic import periodic_response
-
-    th = resolve_thresholds(thresholds)
-    points = int(points or RESPONSE_DEFAULTS["points"])
-    substeps = int(substeps or RESPONSE_DEFAULTS["substeps"])
-    add_resid = "periodicity_residual" not in df.columns
-    rows, stiff = [], {}
-    for rec in df.to_dict("records"):
-        omega = float(rec["omega"]) if "omega" in rec else math.pi * float(rec["omega_over_pi"])
-        if omega not in stiff:
-            _, lam = stiffness_history(arm, omega)
-            stiff[omega] = (float(lam.min()), float(np.mean(lam <= 0.0)))
-        gains = {g: float(rec[g]) for g in arm.gain_names}
-        try:
-            resp = periodic_response(arm, omega, gains, points=points, substeps=substeps)
-        except FlexStudyError:
-            resp = None
-        v = _nulls(validity_measures(arm, omega, None if resp is None else resp.y[:, arm.n_actuated:], th,
-                                     stiff[omega]))
-        if add_resid:
-            v["periodicity_residual"] = np.nan if resp is None else float(resp.periodicity_residual)
-        rows.append(v)
-    extra = pd.DataFrame(rows, index=df.index, columns=list(COLUMNS) + (["periodicity_residual"] if add_resid else []))
-    extra["valid"] = extra["valid"].astype(bool)
-    return pd.concat([df, extra], axis=1)
 
 
 def with_stiffness_validity(df, arm, omega: float, thresholds: dict | None = None, points: int = 1024):
@@ -341,7 +290,7 @@ def with_stiffness_validity(df, arm, omega: float, thresholds: dict | None = Non
         key = tuple(vals)
         if key not in cache:
             _, lam = stiffness_history(sampled_arm(arm, dict(zip(cols, vals))), omega, points)
-            cache[key] = _nulls(validity_measures(arm, omega, None, th, (float(lam.min()), float(np.mean(lam <= 0.0)))))
+            cache[key] = as_row(validity_measures(arm, omega, None, th, (float(lam.min()), float(np.mean(lam <= 0.0)))))
         rows.append(cache[key])
     extra = pd.DataFrame(rows, index=df.index, columns=list(COLUMNS))
     extra["valid"] = extra["valid"].astype(bool)

@@ -5,7 +5,8 @@ from flexstudy import load_arm
 from flexstudy.design.fastest import fastest_table
 from flexstudy.io import read_parquet, setup_logging, write_parquet
 from flexstudy.design.study import gains_from_table
-from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE, with_validity
+from flexstudy.response.periodic import with_validity
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 log = setup_logging(sm.log[0])

@@ -4,7 +4,8 @@ taguchi_<study>; one log and three Parquet files per case)."""
 from flexstudy import load_arm
 from flexstudy.io import setup_logging, write_parquet
 from flexstudy.design.study import design_gains
-from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE, with_validity
+from flexstudy.response.periodic import with_validity
+from flexstudy.validity import NULLABLE as VALIDITY_NULLABLE
 
 sm = snakemake  # noqa: F821  (injected by Snakemake)
 arm = load_arm(sm.input.arm)

@@ -426,19 +426,19 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         (gains on a box bound), ``on_constraint`` (torque limit active), ``peak_torque``,
         ``active`` (active multipliers, one per conjugate pair), ``stationarity``, ``start_rho``,
         ``resolved`` (rho_min above :data:`RESOLUTION` x ``tol``) and ``note`` (why rho_min is an upper
-        bound: below the resolution or at the iteration limit; empty otherwise).
+        bound: below the resolution, at the iteration or evaluation limit, beaten by the probe; and whether
+        it is a needle; empty otherwise).
     """
     from scipy.stats import qmc
 
     from ..engine.sensitivity import rho_sensitivity
-    from .robustness import engine_options
 
     logger = logger or log
     names = list(arm.gain_names)
     box = check_box(box, names)
     if torque_limit is not None and not (np.isfinite(torque_limit) and torque_limit > 0):
         raise ConfigError(f"fastest_decay.torque_limit: expected a number > 0 N m; got {torque_limit!r}")
-    tol = float(engine_options(engine, FASTEST_TOL).get("tol", FASTEST_TOL))
+    tol = float((engine or {}).get("tol", FASTEST_TOL))
     floor = RESOLUTION * tol  # |rho|max below this is not resolved by the engine: the objective is flat there
     G = len(names)
     lo = np.log([box[n][0] for n in names])

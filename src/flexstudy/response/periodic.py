@@ -20,16 +20,18 @@ without bound as a multiplier approaches 1; it is reported with every response
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, NumericalError, UnstableError
+from ..errors import ConfigError, FlexStudyError, NumericalError, UnstableError
 from ..engine.floquet import FunctionSystem, propagators, required_steps, tree_product
 from ..engine.linsys import closed_loop
 from ..engine.stability import floquet
+from ..validity import COLUMNS, RESPONSE_DEFAULTS, as_row, resolve_thresholds, stiffness_history, validity_measures
 
-__all__ = ["PeriodicResponse", "periodic_response", "transient_response", "single_gain_set",
+__all__ = ["PeriodicResponse", "periodic_response", "transient_response", "single_gain_set", "with_validity",
            "CONDITION_WARN", "CONDITION_MAX"]
 
 _LOG = logging.getLogger("flexstudy.response.periodic")
@@ -237,3 +239,52 @@ def transient_response(arm, omega: float, gains: dict, x0, periods: float = 3.0,
         z = G[k] @ z
         X[k + 1] = z[: 2 * arm.n]
     return np.linspace(0.0, duration, intervals + 1), X
+
+
+def with_validity(df, arm, thresholds: dict | None = None, points: int | None = None, substeps: int | None = None):
+    """``df`` (one design per row: ``omega`` or ``omega_over_pi``, the gains ``arm.gain_names``) with the
+    validity columns of each row's periodic response (:data:`flexstudy.validity.COLUMNS`) and, if ``df`` has none, its
+    ``periodicity_residual``.
+
+    A row whose closed loop has no periodic response (:math:`|\\rho|_{\\max} \\ge 1`, or too
+    ill-conditioned) is judged on :math:`K_{ee}` alone (deflection, stress and residual null).
+
+    Parameters
+    ----------
+    df : DataFrame
+    arm : ArmModel
+    thresholds : dict, optional
+        As for :func:`resolve_thresholds` (validated here).
+    points, substeps : int, optional
+        Of the periodic response (default :data:`flexstudy.validity.RESPONSE_DEFAULTS`).
+
+    Returns
+    -------
+    DataFrame
+        A copy of ``df`` with the new columns.
+    """
+    import pandas as pd
+
+    th = resolve_thresholds(thresholds)
+    points = int(points or RESPONSE_DEFAULTS["points"])
+    substeps = int(substeps or RESPONSE_DEFAULTS["substeps"])
+    add_resid = "periodicity_residual" not in df.columns
+    rows, stiff = [], {}
+    for rec in df.to_dict("records"):
+        omega = float(rec["omega"]) if "omega" in rec else math.pi * float(rec["omega_over_pi"])
+        if omega not in stiff:
+            _, lam = stiffness_history(arm, omega)
+            stiff[omega] = (float(lam.min()), float(np.mean(lam <= 0.0)))
+        gains = {g: float(rec[g]) for g in arm.gain_names}
+        try:
+            resp = periodic_response(arm, omega, gains, points=points, substeps=substeps)
+        except FlexStudyError:
+            resp = None
+        v = as_row(validity_measures(arm, omega, None if resp is None else resp.y[:, arm.n_actuated:], th,
+                                     stiff[omega]))
+        if add_resid:
+            v["periodicity_residual"] = np.nan if resp is None else float(resp.periodicity_residual)
+        rows.append(v)
+    extra = pd.DataFrame(rows, index=df.index, columns=list(COLUMNS) + (["periodicity_residual"] if add_resid else []))
+    extra["valid"] = extra["valid"].astype(bool)
+    return pd.concat([df, extra], axis=1)
