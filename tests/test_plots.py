@@ -477,3 +477,20 @@ def test_parameter_units_from_the_arm_schema():
     assert sl["payload_mass"] == "kg" and sl["hub_inertia"] == "kg m^2" and sl["youngs_modulus"] == "N/m^2"
     assert tr["payload_mass"] == "kg" and tr["drag_1"] == "N s/m" and tr["disc_radius"] == "m"
     assert parameter_units("no_such_kind") == {}
+
+
+def test_fig_orbit_deflection_marks_an_orbit_that_did_not_converge():
+    """A case whose orbit did not converge draws the linear response alone, on a shaded panel whose title says so
+    with the residual, and gives no orbit |rho|max; a converged case draws both curves."""
+    from flexstudy.report.plots.orbits import fig_orbit_deflection
+
+    t = np.linspace(0.0, 2.0, 65)
+    rows = [pd.DataFrame({"case": c, "response": resp, "t": t, "w_E": 1e-3 * np.sin(np.pi * t), "omega_over_pi": k})
+            for c, k in (("1pi", 1.0), ("2pi", 2.0)) for resp in ("linear", "orbit")]
+    summary = pd.DataFrame({"case": ["1pi", "2pi"], "rho_max_linear": [0.5, 0.4], "mu_max": [0.4969, 0.41],
+                            "converged": [False, True], "residual": [1.0, 1e-12]})
+    fig = check_figure(fig_orbit_deflection(pd.concat(rows, ignore_index=True), summary))
+    bad, good = panels(fig)
+    assert len(bad.get_lines()) == 1 and len(good.get_lines()) == 2
+    assert "did not converge (residual 1.0e+00)" in bad.get_title() and "0.4969" not in bad.get_title()
+    assert "0.4100 orbit" in good.get_title()

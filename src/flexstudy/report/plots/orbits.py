@@ -3,6 +3,8 @@ and the stability along a continued branch beside the linearization's."""
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
@@ -27,7 +29,9 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
         ``response``, ``t``, ``w_E``, ``omega_over_pi``; with ``valid`` false, the panel is shaded and
         its title names the reason: the case lies outside the model's validity).
     summary : DataFrame, optional
-        The table "linearized vs orbit" (``case``, ``rho_max_linear``, ``mu_max``) for the panel titles.
+        The table "linearized vs orbit" (``case``, ``rho_max_linear``, ``mu_max``; with ``converged``
+        false, the case has no orbit: its panel draws the linear response alone, shaded, and its title
+        says the orbit did not converge, with its residual) for the panel titles.
     title : str, optional
 
     Returns
@@ -37,6 +41,8 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
     L.require(paths, ["case", "response", "t", "w_E", "omega_over_pi"], "orbit paths")
     cases = list(dict.fromkeys(paths["case"]))
     rho = {} if summary is None else {r["case"]: (r["rho_max_linear"], r["mu_max"]) for _, r in summary.iterrows()}
+    failed = {} if summary is None or "converged" not in summary else {
+        r["case"]: float(r["residual"]) for _, r in summary.iterrows() if not bool(r["converged"])}
     ncol = 2 if len(cases) > 1 else 1
     nrow = int(np.ceil(len(cases) / ncol))
     with style_context():
@@ -45,29 +51,32 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
         for ax, cid in zip(axes, cases):
             d = paths[paths["case"] == cid]
             for resp, sty in (("linear", LINEAR), ("orbit", ORBIT)):
+                if resp == "orbit" and cid in failed:
+                    continue  # the last Newton iterate of an orbit that did not converge is no orbit: not drawn
                 r = d[d["response"] == resp]
                 t = r["t"].to_numpy(float)
                 ax.plot(t / t[-1], 1e3 * r["w_E"].to_numpy(float), color=sty["color"], linestyle=sty["linestyle"],
                         label=sty["label"])
             head = f"Ω = {float(d['omega_over_pi'].iloc[0]):g}π rad/s"
             if cid in rho:
-                head += f": |ρ|max {rho[cid][0]:.4f} linear, {rho[cid][1]:.4f} orbit"
-            if "valid" in d.columns and not bool(d["valid"].iloc[0]):
-                # a case outside the model's validity is marked, never drawn as if it held
-                import textwrap
-
-                head += "\n" + textwrap.fill(f"outside the model: {d['invalid_reason'].iloc[0]}", 46)
+                head += f": |ρ|max {rho[cid][0]:.4f} linear" + ("" if cid in failed else f", {rho[cid][1]:.4f} orbit")
+            if cid in failed:
+                mark = f"the orbit did not converge (residual {failed[cid]:.1e}): linear response only"
+            elif "valid" in d.columns and not bool(d["valid"].iloc[0]):
+                mark = f"outside the model: {d['invalid_reason'].iloc[0]}"  # never drawn as if it held
+            else:
+                mark = ""
+            if mark:
                 ax.set_facecolor("0.93")
-                ax.set_title(head, fontsize="small", color="firebrick")
+                ax.set_title(head + "\n" + textwrap.fill(mark, 46), fontsize="small", color="firebrick")
             else:
                 ax.set_title(head, fontsize="small")
-            ax.set_xlabel("t / T")
+            ax.set_xlabel("t / T (–)")
             ax.set_ylabel("w_E (mm)")
         for ax in axes[len(cases):]:
             ax.set_visible(False)
         L.suptitle(fig, title, "Tip deflection: nonlinear orbit vs linear periodic response")
-        fig.tight_layout(rect=(0, 0.05, 1, 0.97))
-        fig.legend(handles=[L.proxy(ORBIT), L.proxy(LINEAR)], loc="lower center", ncols=2)
+        fig.legend(handles=[L.proxy(ORBIT), L.proxy(LINEAR)], loc="outside lower center", ncols=2)
     return fig
 
 
@@ -135,11 +144,9 @@ def fig_continuation(points: pd.DataFrame, bifurcations: pd.DataFrame, title: st
         ax2.set_ylabel("peak w_E (mm)")
         ax2.set_xlabel(parameter_label)
         ax2.legend(fontsize="small")
-        import textwrap
-
         L.suptitle(fig, None if title is None else textwrap.fill(title, 60), "Continuation of the periodic orbit")
         if stop:
             fig.text(0.5, 0.01, textwrap.fill(f"branch from {parameter_label} = {p.min():.4g} to {p.max():.4g}; "
                                               f"stop: {stop}", 100), ha="center", va="bottom", fontsize="small")
-        fig.tight_layout(rect=(0, 0.05 if stop else 0, 1, 0.93))
+        fig.get_layout_engine().set(rect=(0, 0.05 if stop else 0, 1, 0.93))  # the style's constrained layout
     return fig
