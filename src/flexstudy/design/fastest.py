@@ -41,8 +41,8 @@ of the periodic response:
   :data:`TOLERANCE_RADIUS` in :math:`\\ln k` of the result (relative changes of 0.1 %: what gains
   held to 0.1 % can count on) and within :data:`NEEDLE_RADIUS` (one batched value call).  A minimum
   where multipliers coalesce is the tip of a needle; where even :data:`NEEDLE_RADIUS` makes the decay
-  slower by more than :data:`NEEDLE_AGREE`, the needle is narrower than any search resolves, where
-  the search stops on it decides the value found, and the row's ``note`` says so;
+  slower by more than :data:`NEEDLE_AGREE`, the result is such a needle, where the search stops on
+  it decides the value found, and the row's ``note`` says so;
 * **result**: the best point, re-evaluated; which gains sit on a bound, whether the
   torque limit is active (within 1 %), the active multipliers (those within
   :data:`flexstudy.engine.sensitivity.ACTIVE_RTOL` of the largest modulus) and the
@@ -108,8 +108,8 @@ DISTINCT_START = 0.05
 PROBE_POINTS, PROBE_RADIUS, PROBE_AGREE = 64, 0.05, 0.02
 #: The tolerance checks of every result, PROBE_POINTS scrambled Sobol points each (max-norm, ln k): the slowest
 #: decay within TOLERANCE_RADIUS (relative gain changes of 0.1 %: what gains held to 0.1 % can count on), and
-#: within NEEDLE_RADIUS, where a decay slower by more than NEEDLE_AGREE says the minimum is a needle narrower than
-#: any search resolves (where the search stops on it decides the value found).
+#: within NEEDLE_RADIUS, where a decay slower by more than NEEDLE_AGREE says the minimum is a needle (where the
+#: search stops on it decides the value found).
 TOLERANCE_RADIUS, NEEDLE_RADIUS, NEEDLE_AGREE = 1e-3, 1e-6, 0.02
 #: The polish ranks at the smallest step count 64 * 2^j (at most MAX_RANK_STEPS) whose |rho|max at its start
 #: agrees with the adaptive value to RANK_RTOL.
