@@ -546,21 +546,22 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     grads = s.active_gradients[0] * k[0][None, :] / rho_min  # in ln k
     free = np.array([n not in at_bound for n in names])
     stat = float(np.linalg.norm(min_norm_hull(grads[:, free]))) if free.any() else 0.0
-    # the probe: a brute force at random gains near the result (one batched value call)
-    P = np.clip(xb + (2 * qmc.Sobol(d=G, scramble=True, seed=seed + 7).random(PROBE_POINTS) - 1) * PROBE_RADIUS, lo, hi)
-    kprobe = np.exp(P)
-    fprobe = values(P, counted=False, tol=tol)  # not counted in ``evaluations`` (the search's points): a check of it
-    if torque_limit is not None:  # only gains within the torque limit count
+    # the checks of the result, in one batched value call not counted in ``evaluations`` (the search's points):
+    # the probe, a brute force at random gains near it (PROBE_RADIUS), and the tolerance checks, the slowest decay
+    # within TOLERANCE_RADIUS and NEEDLE_RADIUS (values only: the torque limit does not enter a question about
+    # the decay's sensitivity)
+    U = 2 * qmc.Sobol(d=G, scramble=True, seed=seed + 11).random(PROBE_POINTS) - 1
+    P = np.clip(np.vstack([xb + (2 * qmc.Sobol(d=G, scramble=True, seed=seed + 7).random(PROBE_POINTS) - 1) * PROBE_RADIUS,
+                           xb + U * TOLERANCE_RADIUS, xb + U * NEEDLE_RADIUS]), lo, hi)
+    fprobe, f_tol, f_needle = np.split(values(P, counted=False, tol=tol), 3)
+    kprobe = np.exp(P[:PROBE_POINTS])
+    if torque_limit is not None:  # only gains within the torque limit count in the probe
         for j in np.where(fprobe < math.log(max(float(s.rho_max[0]), floor)))[0].tolist():
             if _peak_torque(arm, omega, dict(zip(names, kprobe[j])), efforts) > torque_limit:
                 fprobe[j] = np.inf
     # no probe point within the torque limit: the result's own value (nothing faster was found)
     probe_rho = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float(s.rho_max[0])
-    # the tolerance checks: the slowest decay at random gains within TOLERANCE_RADIUS and NEEDLE_RADIUS (one
-    # batched value call; values only: the torque limit does not enter a question about the decay's sensitivity)
-    U = 2 * qmc.Sobol(d=G, scramble=True, seed=seed + 11).random(PROBE_POINTS) - 1
-    fq = values(np.clip(np.vstack([xb + U * TOLERANCE_RADIUS, xb + U * NEEDLE_RADIUS]), lo, hi), counted=False, tol=tol)
-    tolerant_rho, needle_rho = (float(np.exp(np.max(f_))) for f_ in np.split(fq, 2))
+    tolerant_rho, needle_rho = float(np.exp(np.max(f_tol))), float(np.exp(np.max(f_needle)))
     torque = _peak_torque(arm, omega, gains, efforts) if torque_limit is not None else float("nan")
     on_constraint = bool(torque_limit is not None and torque >= (1 - _TORQUE_ACTIVE) * torque_limit)
     active = [complex(s.multipliers[0, i]) for i in s.active[0]]
