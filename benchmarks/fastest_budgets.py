@@ -55,7 +55,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from reference_workload import reference_seconds  # noqa: E402
 
 from flexstudy.config import check_config  # noqa: E402
-from flexstudy.design.fastest import FASTEST_TOL, POLISH_DEFAULTS, RESOLUTION, fastest_table  # noqa: E402
+from flexstudy.design.fastest import FASTEST_TOL, RESOLUTION, check_polish, fastest_table  # noqa: E402
 from flexstudy.design.study import design_gains  # noqa: E402
 from flexstudy.plan import Plan  # noqa: E402
 from flexstudy.sweeps.compute import ENGINE_DEFAULTS, FASTEST_DEFAULTS, compute_points  # noqa: E402
@@ -75,7 +75,7 @@ def larger(spec: dict, xtol_factor: float = 1.0) -> dict:
     out["candidates"] = max(4 * int(spec.get("candidates", 0)), 64)
     out["starts"] = 4 * int(spec.get("starts", 1))
     if spec.get("polish") is not None:  # twice the polishes, each with twice the population
-        pol = {**POLISH_DEFAULTS, **spec["polish"]}
+        pol = check_polish(spec["polish"])
         out["polish"] = {**pol, "starts": 2 * pol["starts"], "popsize": 2 * pol["popsize"]}
     if xtol_factor != 1.0:
         out["xtol"] = float(spec.get("xtol", FASTEST_DEFAULTS["xtol"])) * xtol_factor
