@@ -26,8 +26,8 @@ sigma_min (1/s) is compared through the objective of the search, ln max(|rho|max
 reach it agree.  Printed per row: both sigma_min, ``unresolved`` flags, the relative difference
 and whether it is within 2 %; then the times (``time.perf_counter``) of both budgets and their
 ratio to ``benchmarks/reference_workload.py`` measured in the same run.  A paper case whose row under
-budget A is named a needle (its ``note``: gains within 1e-6 in ln k decay more than 2 % slower, so where the
-search stops on it decides its value) is marked ``needle``.  The last line is
+budget A is named a needle (its ``note``, a sweep point's ``reason``: gains within 1e-6 in ln k decay more than
+2 % slower, so where the search stops on it decides its value) is marked ``needle``.  The last line is
 ``within_2pct=<rows>/<rows> needles=<rows> neither=<rows> default_s=<x> reference_s=<y>``, where
 ``neither`` counts the rows that are neither within 2 % nor named needles.
 """
@@ -129,7 +129,8 @@ def sweep_rows(n: int, seed: int):
     rows = []
     for (_, ra), (_, rb) in zip(a.iterrows(), b.iterrows()):
         label = f"l={ra['length']:.3g} m, m_E={ra['payload_mass']:.3g} kg, {ra['omega_over_pi']:g}pi"
-        rows.append((label, float(ra["omega"]), float(ra["rho_min"]), float(rb["rho_min"]), floor, False))
+        rows.append((label, float(ra["omega"]), float(ra["rho_min"]), float(rb["rho_min"]), floor,
+                     "a needle" in str(ra["reason"])))
     return rows, t1 - t0, t2 - t1, sw.analyses["fastest"], swb.analyses["fastest"]
 
 

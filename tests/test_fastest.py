@@ -114,12 +114,12 @@ def _slowest_near(arm, w, gains, radius, n=32, seed=5):
 def test_the_note_names_a_needle_and_only_a_needle():
     """The needle clause follows its definition: ln of the slowest |rho|max within 1e-6 above 0.98 ln rho_min;
     never for an unresolved or an unstable rho_min."""
-    from flexstudy.design.fastest import _note
+    from flexstudy.design.fastest import result_note
 
-    assert "a needle" in _note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.97)
-    assert _note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.99) == ""
-    assert "a needle" not in _note(1e-8, 1e-7, "gradient", needle_rho=1e-5)  # unresolved: its own note
-    assert _note(1.5, 1e-7, "gradient", needle_rho=2.0) == ""
+    assert "a needle" in result_note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.97)
+    assert result_note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.99) == ""
+    assert "a needle" not in result_note(1e-8, 1e-7, "gradient", needle_rho=1e-5)  # unresolved: its own note
+    assert result_note(1.5, 1e-7, "gradient", needle_rho=2.0) == ""
 
 
 def test_a_coalescence_minimum_of_the_tr_arm_is_named_a_needle(tr_arm):

@@ -174,3 +174,39 @@ def test_orbit_carries_the_models_validity():
     summary, _ = orbit_case(SL, omega, TABLE_VI["12pi"], _linear_table(SL, omega, TABLE_VI["12pi"]), "sl", "12pi",
                             validity={"deflection_ratio": 0.5})
     assert bool(summary["valid"].iloc[0])
+
+
+def test_an_orbit_not_found_from_the_rigid_motion_is_sought_from_the_linear_response(monkeypatch):
+    """Where Newton from y = 0 fails (forced here), orbit_case starts again from the linear periodic response at
+    t = 0 and says so in ``start``; that orbit is the one Newton finds from y = 0 (multipliers within the tolerance)."""
+    import dataclasses
+
+    import flexstudy.response.orbits as orbits
+
+    omega, gains = 10 * np.pi, TABLE_VI["10pi"]
+    direct = periodic_orbit(SL, omega, gains)
+    assert direct.converged
+    real = orbits.periodic_orbit
+    starts = []
+
+    def failing_from_rest(*a, **kw):
+        starts.append(kw.get("x0"))
+        o = real(*a, **kw)
+        return dataclasses.replace(o, converged=False, reason="forced") if kw.get("x0") is None else o
+
+    monkeypatch.setattr(orbits, "periodic_orbit", failing_from_rest)
+    lin = _linear_table(SL, omega, gains)
+    summary, paths = orbit_case(SL, omega, gains, lin, "sl", "10pi")
+    assert starts[0] is None and np.array_equal(starts[1], lin[["y1", "y2", "dy1", "dy2"]].iloc[0].to_numpy(float))
+    r = summary.iloc[0]
+    assert bool(r["converged"]) and r["reason"] == ""
+    assert r["start"] == "linear periodic response at t = 0 (from the rigid motion: forced)"
+    assert match_multipliers(summary["mu_re"].to_numpy() + 1j * summary["mu_im"].to_numpy(),
+                             direct.multipliers) <= 10 * direct.multiplier_tol
+    assert orbits.orbit_summary([summary])["start"].iloc[0] == r["start"]
+    # both starts fail: the row keeps the first orbit and both reasons
+    monkeypatch.setattr(orbits, "periodic_orbit",
+                        lambda *a, **kw: dataclasses.replace(real(*a, **kw), converged=False, reason="forced"))
+    r = orbit_case(SL, omega, gains, lin, "sl", "10pi")[0].iloc[0]
+    assert not r["converged"] and r["start"] == "rigid motion"
+    assert r["reason"] == "forced; from the linear periodic response at t = 0: forced"

@@ -292,3 +292,42 @@ def test_the_fast_arm_path_builds_the_arm_of_the_file():
     t = np.linspace(0, 0.5, 7)
     for a, b in zip(arms[0].linear_matrices(t, 4 * math.pi), ref.linear_matrices(t, 4 * math.pi)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_fastest_rows_carry_their_checks_and_active_set(grid):
+    """The fastest rows' active multipliers are those of an independent Floquet evaluation at their gains; the
+    tolerance check agrees with an independent brute force within 1e-3 in ln k; the other rows carry none."""
+    from flexstudy.design.fastest import TOLERANCE_RADIUS
+    from flexstudy.engine.sensitivity import ACTIVE_RTOL
+    from flexstudy.models.arms import arm_from_dict
+
+    sw, pts, res = grid
+    f = res["fastest"]
+    assert (f["active_multipliers"] >= 1).all() and f["stationarity"].notna().all()
+    for other in ("design", "evaluate"):
+        d = res[other]
+        assert (d["active_multipliers"] == 0).all() and (d["active_moduli"] == "").all()
+        assert d[["probe_decay_rate", "tolerant_decay_rate", "needle_decay_rate", "stationarity"]].isna().all().all()
+    rng = np.random.default_rng(5)
+    for _, r in f.iterrows():
+        arm = arm_from_dict(arm_data_at(sw, pts.set_index("point_id").loc[r["point_id"]].to_dict()), "pt")
+        x = np.log([r["kp1"], r["kd1"]])
+        m = floquet(arm, r["omega"], {"kp1": np.array([r["kp1"]]), "kd1": np.array([r["kd1"]])}, tol=1e-12)
+        mu = m.multipliers[0]
+        top = np.abs(mu).max()
+        # one of each conjugate pair within ACTIVE_RTOL of the largest modulus
+        want = sorted(abs(z) for z in mu if abs(z) >= top * (1 - ACTIVE_RTOL) and z.imag >= -1e-12 * top)
+        got = sorted(float(v) for v in r["active_moduli"].split(","))
+        assert r["active_multipliers"] == len(got) == len(want)
+        assert np.allclose(got, want, rtol=1e-6) and max(got) == pytest.approx(r["rho_max"], abs=1e-9)  # the engine's tol
+        if r["rho_max"] < 1e-7:  # below the resolution: the checks see a flat objective
+            continue
+        # the slowest decay within TOLERANCE_RADIUS: where ln|rho|max is locally convex (linear on a slope, the
+        # largest of smooth branches at a meeting point) its largest value on the box sits at a corner, so the
+        # four corners give it; the 64 Sobol points of the check approach it from below
+        X = x + np.array([[-1, -1], [-1, 1], [1, -1], [1, 1]]) * TOLERANCE_RADIUS
+        k = np.exp(X)
+        rb = floquet(arm, r["omega"], {"kp1": k[:, 0], "kd1": k[:, 1]}, tol=1e-12).rho_max
+        corner = float(np.log(rb.max()) * r["omega"] / (2 * math.pi))
+        assert r["needle_decay_rate"] <= r["tolerant_decay_rate"] + 1e-9
+        assert r["decay_rate"] + 0.75 * (corner - r["decay_rate"]) <= r["tolerant_decay_rate"] <= corner + 1e-6

@@ -261,3 +261,26 @@ def test_heatmap_hatches_invalid_cells_and_scales_colour_on_feasible_ones():
     assert "outside the model's validity (2 points)" in fig._suptitle.get_text()
     fig = fig_sweep_heatmap(df, "length", "payload_mass", "peak_force1", sigma=None, include_invalid=True)
     assert fig.axes[0].collections[1].norm.vmax == 1e12
+
+
+def test_heatmap_dots_unresolved_and_needle_cells_and_says_so():
+    """A fastest row below the engine's resolution and one named a needle are drawn white and dotted (one
+    patch each), and the title names both kinds; a row whose reason is empty is coloured."""
+    from matplotlib.patches import Rectangle
+
+    from flexstudy.report.plots.sweeps import fig_sweep_heatmap
+
+    x, y = np.meshgrid([0.6, 0.9], [0.0, 0.5])
+    reasons = ["", "|rho|max below the engine's resolution (1e-07): rho_min and the decay rate are upper bounds",
+               "a needle: gains within 1e-06 in ln k decay up to 7.1 % slower: where the search stops on it decides "
+               "the decay rate found", ""]
+    df = pd.DataFrame({"length": x.ravel(), "payload_mass": y.ravel(), "converged": True, "valid": True,
+                       "reason": reasons, "decay_rate_min": [-5.0, -16.0, -7.0, -6.0]})
+    fig = fig_sweep_heatmap(df, "length", "payload_mass", "decay_rate_min", sigma=None)
+    dotted = [p for p in fig.axes[0].patches if isinstance(p, Rectangle) and p.get_hatch() == ".."]
+    assert np.allclose(sorted((p.get_x(), p.get_y()) for p in dotted), [(0.45, 0.25), (0.75, -0.25)])
+    text = fig._suptitle.get_text()
+    assert "below the engine's resolution" in text and "or a needle" in text and "(2 points)" in text
+    df["reason"] = [reasons[0], reasons[1], "", ""]
+    text = fig_sweep_heatmap(df, "length", "payload_mass", "decay_rate_min", sigma=None)._suptitle.get_text()
+    assert "(1 point)" in text and "needle" not in text

@@ -67,7 +67,7 @@ from ..errors import ConfigError
 from .targets import decay_rate
 
 __all__ = ["gain_box", "fastest_decay", "fastest_table", "bfgs_box", "cma_box", "min_norm_hull", "check_box",
-           "check_polish", "POLISH_DEFAULTS"]
+           "check_polish", "check_points", "check_moduli", "result_note", "POLISH_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
@@ -550,9 +550,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     # the probe, a brute force at random gains near it (PROBE_RADIUS), and the tolerance checks, the slowest decay
     # within TOLERANCE_RADIUS and NEEDLE_RADIUS (values only: the torque limit does not enter a question about
     # the decay's sensitivity)
-    U = 2 * qmc.Sobol(d=G, scramble=True, seed=seed + 11).random(PROBE_POINTS) - 1
-    P = np.clip(np.vstack([xb + (2 * qmc.Sobol(d=G, scramble=True, seed=seed + 7).random(PROBE_POINTS) - 1) * PROBE_RADIUS,
-                           xb + U * TOLERANCE_RADIUS, xb + U * NEEDLE_RADIUS]), lo, hi)
+    P = check_points(xb, lo, hi, seed)
     fprobe, f_tol, f_needle = np.split(values(P, counted=False, tol=tol), 3)
     kprobe = np.exp(P[:PROBE_POINTS])
     if torque_limit is not None:  # only gains within the torque limit count in the probe
@@ -560,8 +558,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             if _peak_torque(arm, omega, dict(zip(names, kprobe[j])), efforts) > torque_limit:
                 fprobe[j] = np.inf
     # no probe point within the torque limit: the result's own value (nothing faster was found)
-    probe_rho = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float(s.rho_max[0])
-    tolerant_rho, needle_rho = float(np.exp(np.max(f_tol))), float(np.exp(np.max(f_needle)))
+    probe_rho, tolerant_rho, needle_rho = check_moduli(np.concatenate([fprobe, f_tol, f_needle]), rho_min)
     torque = _peak_torque(arm, omega, gains, efforts) if torque_limit is not None else float("nan")
     on_constraint = bool(torque_limit is not None and torque >= (1 - _TORQUE_ACTIVE) * torque_limit)
     active = [complex(s.multipliers[0, i]) for i in s.active[0]]
@@ -575,10 +572,34 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
             "polished_rho": [float(np.exp(p_["f"])) for p_ in polished],
             "probe_rho": probe_rho, "tolerant_rho": tolerant_rho, "needle_rho": needle_rho,
-            "note": _note(rho_min, floor, status, probe_rho, needle_rho)}
+            "note": result_note(rho_min, floor, status, probe_rho, needle_rho)}
 
 
-def _note(rho_min: float, floor: float, status: str, probe_rho: float = float("nan"),
+def check_points(xb: np.ndarray, lo: np.ndarray, hi: np.ndarray, seed: int = 0) -> np.ndarray:
+    """The gains (3 :data:`PROBE_POINTS`, G) in ln k, clipped to the box, of the three checks of a result ``xb``:
+    the probe (scrambled Sobol points within :data:`PROBE_RADIUS`, max-norm), then the tolerance and the needle
+    checks (one scrambled Sobol set within :data:`TOLERANCE_RADIUS`, and scaled to :data:`NEEDLE_RADIUS`)."""
+    from scipy.stats import qmc
+
+    xb = np.asarray(xb, dtype=float)
+    G = xb.size
+    U = 2 * qmc.Sobol(d=G, scramble=True, seed=seed + 11).random(PROBE_POINTS) - 1
+    return np.clip(np.vstack([xb + (2 * qmc.Sobol(d=G, scramble=True, seed=seed + 7).random(PROBE_POINTS) - 1) * PROBE_RADIUS,
+                              xb + U * TOLERANCE_RADIUS, xb + U * NEEDLE_RADIUS]), lo, hi)
+
+
+def check_moduli(f: np.ndarray, rho: float) -> tuple[float, float, float]:
+    """From the objective ln max(|rho|max, floor) at the :func:`check_points` (3 :data:`PROBE_POINTS`; inf where
+    excluded): the probe's smallest |rho|max (``rho``, the result's own, where no probe point counts), and the
+    largest within :data:`TOLERANCE_RADIUS` and within :data:`NEEDLE_RADIUS` (a non-finite value counts as inf)."""
+    f = np.asarray(f, dtype=float)
+    fprobe, f_tol, f_needle = np.split(f, 3)
+    probe = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float(rho)
+    worst = [float(np.exp(np.max(np.where(np.isnan(x), np.inf, x)))) for x in (f_tol, f_needle)]
+    return probe, worst[0], worst[1]
+
+
+def result_note(rho_min: float, floor: float, status: str, probe_rho: float = float("nan"),
           needle_rho: float = float("nan")) -> str:
     """What a result is when it is not a point where the search stopped on its own: below the engine's
     resolution, at the iteration or evaluation limit, or beaten by the probe (rho_min and the decay rate are

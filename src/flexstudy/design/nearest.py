@@ -112,21 +112,26 @@ class GainEngine:
         return (np.asarray(r.rho_max, dtype=float), np.asarray(r.liouville_residual, dtype=float),
                 np.asarray(r.steps_used, dtype=int))
 
+    def sensitivity(self, idx, X):
+        """The :func:`flexstudy.engine.sensitivity.gain_sensitivity` result of the pairs (its multipliers, the
+        gradient of :math:`|\\rho|_{\\max}` in k, the active set); ``idx`` (B,) not empty."""
+        from ..engine.sensitivity import gain_sensitivity
+
+        s = gain_sensitivity(self.arms, self.omega, np.asarray(idx), np.exp(np.asarray(X, dtype=float)), self.names,
+                             tol=self.tol, balance=self.balance, cache=self._cache, context=self.context)
+        self.calls += s.engine_calls
+        self.gradients += np.asarray(idx).size
+        return s
+
     def gradient(self, idx, X):
         """As ``__call__``, and :math:`\\partial\\ln|\\rho|_{\\max}/\\partial\\ln k` (B, G) (exact, that of the
         largest multiplier) and whether that multiplier is simple (B,)."""
-        from ..engine.sensitivity import gain_sensitivity
-
         idx = np.asarray(idx)
         G = len(self.names)
         if idx.size == 0:
             return (np.zeros(0), np.zeros((0, G)), np.zeros(0, dtype=bool), np.zeros(0), np.zeros(0, dtype=int))
-        X = np.asarray(X, dtype=float)
-        gains = np.exp(X)
-        s = gain_sensitivity(self.arms, self.omega, idx, gains, self.names, tol=self.tol, balance=self.balance,
-                             cache=self._cache, context=self.context)
-        self.calls += s.engine_calls
-        self.gradients += idx.size
+        gains = np.exp(np.asarray(X, dtype=float))
+        s = self.sensitivity(idx, X)
         rho = np.asarray(s.rho_max, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             g = s.gradient * gains / rho[:, None]

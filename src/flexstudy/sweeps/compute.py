@@ -61,9 +61,13 @@ EFFORT_DEFAULTS = {"points": 201, "substeps": 8}
 #: requested accuracy of |rho|max (the engine's tol) for every sweep evaluation
 ENGINE_DEFAULTS = {"tol": 1e-9}
 #: columns that may hold nulls (not applicable to the row's analysis, or no target / no periodic response)
-NULLABLE = ("rho_d", "decay_rate_d", "distance_ln", "rho_min", "decay_rate_min", "peak_tip_deflection",
+NULLABLE = ("rho_d", "decay_rate_d", "distance_ln", "rho_min", "decay_rate_min", "probe_decay_rate",
+            "tolerant_decay_rate", "needle_decay_rate", "stationarity", "peak_tip_deflection",
             "peak_tip_error", "periodicity_residual", *[f"peak_force{j}" for j in range(1, 9)],
             *[f"peak_force_error{j}" for j in range(1, 9)], *VALIDITY_NULLABLE)
+#: the fastest rows' checks and active set (flexstudy.design.fastest), on the other analyses' rows
+_NOT_FASTEST = {"probe_decay_rate": np.nan, "tolerant_decay_rate": np.nan, "needle_decay_rate": np.nan,
+                "active_multipliers": 0, "active_moduli": "", "stationarity": np.nan}
 #: the fastest-decay search treats |rho|max below _RESOLUTION x the engine's tol as equal (not resolved)
 _RESOLUTION = 100.0
 
@@ -111,7 +115,7 @@ def _fastest(engine, idx, spec, extra_starts=None):
     ln k from each (:func:`flexstudy.design.fastest.bfgs_box`), every (point, start) pair in one batch."""
     from scipy.stats import qmc
 
-    from ..design.fastest import bfgs_box
+    from ..design.fastest import bfgs_box, check_moduli, check_points, min_norm_hull, result_note
 
     names = engine.names
     s = {**FASTEST_DEFAULTS, **spec}
@@ -164,14 +168,34 @@ def _fastest(engine, idx, spec, extra_starts=None):
     bi = np.argmin(Fm, axis=1)
     Xb = res["X"].reshape(p, nst, g)[np.arange(p), bi]
     status = res["status"].reshape(p, nst)[np.arange(p), bi]
-    rho, liou, steps = engine(idx, Xb)
-    at_bound = [",".join(n for i, n in enumerate(names) if Xb[a, i] <= lo[i] + 1e-12 or Xb[a, i] >= hi[i] - 1e-12)
-                for a in range(p)]
-    note = [f"|rho|max below the engine's resolution ({floor:.0e}): rho_min and decay_rate_min are upper bounds"
-            if r < floor else ("the search stopped at its iteration limit: rho_min and decay_rate_min are upper "
-                               "bounds" if st == "maxiter" else "") for r, st in zip(rho, status)]
+    # the multipliers and their gradients, each point in its own call: the sensitivity's refinement is batch-wide,
+    # and a row must not depend on the other points of its block
+    sens = [engine.sensitivity(idx[a:a + 1], Xb[a:a + 1]) for a in range(p)]
+    rho = np.array([float(s_.rho_max[0]) for s_ in sens])
+    liou = np.array([float(s_.liouville_residual[0]) for s_ in sens])
+    steps = np.array([int(s_.extra["steps"][0]) for s_ in sens])
+    bound = (Xb <= lo + 1e-12) | (Xb >= hi - 1e-12)
+    at_bound = [",".join(n for i, n in enumerate(names) if bound[a, i]) for a in range(p)]
+    # the result's checks (flexstudy.design.fastest.check_points: the probe, the tolerance and the needle checks),
+    # every point's in one batched value call not counted in ``evaluations``
+    P = np.stack([check_points(Xb[a], lo, hi, int(s["seed"])) for a in range(p)])  # (p, 3 PROBE_POINTS, g)
+    rc, _, _ = engine(np.repeat(idx, P.shape[1]), P.reshape(-1, g))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fc = np.log(np.maximum(rc, floor)).reshape(p, -1)
+    checks = [check_moduli(fc[a], rho[a]) for a in range(p)]
+    active, moduli, stat = [], [], []
+    for a in range(p):
+        act = [complex(sens[a].multipliers[0, i]) for i in sens[a].active[0]]
+        active.append(len(act))
+        moduli.append(",".join(f"{abs(z):.10g}" for z in act))
+        grads = np.asarray(sens[a].active_gradients[0]) * np.exp(Xb[a])[None, :] / rho[a]  # in ln k
+        free = ~bound[a]
+        stat.append(float(np.linalg.norm(min_norm_hull(grads[:, free]))) if free.any() else 0.0)
+    note = [result_note(float(rho[a]), floor, str(status[a]), checks[a][0], checks[a][2]) for a in range(p)]
     return {"X": Xb, "rho": rho, "liou": liou, "steps": steps, "at_bound": at_bound, "evaluations": evals + 1,
-            "iterations": res["iterations"].reshape(p, nst).max(axis=1), "note": note}
+            "iterations": res["iterations"].reshape(p, nst).max(axis=1), "note": note,
+            "probe": np.array([c[0] for c in checks]), "tolerant": np.array([c[1] for c in checks]),
+            "needle": np.array([c[2] for c in checks]), "active": active, "moduli": moduli, "stationarity": stat}
 
 
 def _efforts(arm, omega, gains, spec):
@@ -261,11 +285,18 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
                     row.update(rho_max=float(res["rho"][a]), converged=True, reason=res["note"][a],
                                iterations=int(res["iterations"][a]), evaluations=int(res["evaluations"][a]),
                                steps=int(res["steps"][a]), liouville_residual=float(res["liou"][a]),
-                               distance_ln=np.nan, at_bound=res["at_bound"][a])
+                               distance_ln=np.nan, at_bound=res["at_bound"][a],
+                               probe_decay_rate=float(decay_rate(res["probe"][a], omega)),
+                               tolerant_decay_rate=float(decay_rate(res["tolerant"][a], omega)),
+                               needle_decay_rate=float(decay_rate(res["needle"][a], omega)),
+                               active_multipliers=int(res["active"][a]), active_moduli=res["moduli"][a],
+                               stationarity=float(res["stationarity"][a]))
                 else:
                     gains = {g: float(sw.analyses["evaluate"]["gains"][g]) for g in names}
                     row.update(gains)
                     row["_eval"] = True
+                if an != "fastest":  # the fastest search's own columns
+                    row.update(_NOT_FASTEST)
                 row["_arm"] = arms[idx[a]]
                 row["_gains"] = gains
                 out[an].append(row)

@@ -44,8 +44,9 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
     """
     from matplotlib.patches import Rectangle
 
-    # a fastest decay below the engine's resolution is an upper bound only (its row's reason says so)
-    unresolved = (df["reason"].astype(str).str.contains("below the engine's resolution", regex=False)
+    # a fastest decay below the engine's resolution is an upper bound only, and at a needle where the search
+    # stopped decides it (the row's reason says so)
+    unresolved = (df["reason"].astype(str).str.contains("below the engine's resolution|a needle: ", regex=True)
                   if "reason" in df else pd.Series(False, index=df.index))
     df = df.assign(_feasible=feasible(df, include_invalid).astype(float),
                    _invalid=(df["converged"].astype(bool) & ~feasible(df, False)).astype(float),
@@ -111,8 +112,11 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
             "black line: feasibility boundary")
     n_unres = int(df["_unresolved"].sum())
     if n_unres:
-        note += (f"\nwhite, dotted: |ρ|max below the engine's resolution, σ_min only an upper bound ({n_unres} "
-                 f"point{'s' if n_unres != 1 else ''})")
+        n_needle = int(df["reason"].astype(str).str.contains("a needle: ", regex=False).sum())
+        what = "|ρ|max below the engine's resolution, σ_min only an upper bound"
+        if n_needle:
+            what += " (or a needle: where the search stopped decides σ_min)"
+        note += f"\nwhite, dotted: {what} ({n_unres} point{'s' if n_unres != 1 else ''})"
     if sigma:
         note += f"; white lines: {_label(sigma)} contours"
     fig.suptitle(f"{title}\n{note}" if title else note, fontsize=9)
