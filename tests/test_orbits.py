@@ -203,7 +203,7 @@ def test_an_orbit_not_found_from_the_rigid_motion_is_sought_from_the_linear_resp
     assert r["start"] == "linear periodic response at t = 0 (from the rigid motion: forced)"
     assert match_multipliers(summary["mu_re"].to_numpy() + 1j * summary["mu_im"].to_numpy(),
                              direct.multipliers) <= 10 * direct.multiplier_tol
-    assert orbits.orbit_summary([summary])["start"].iloc[0] == r["start"]
+    assert orbits.orbit_summary([summary])["start"].iloc[0] == "linear periodic response at t = 0"
     # both starts fail: the row keeps the first orbit and both reasons
     monkeypatch.setattr(orbits, "periodic_orbit",
                         lambda *a, **kw: dataclasses.replace(real(*a, **kw), converged=False, reason="forced"))

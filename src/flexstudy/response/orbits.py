@@ -810,7 +810,7 @@ def orbit_summary(tables) -> pd.DataFrame:
         ``study``, ``case``, ``omega_over_pi``, ``rho_max_linear``, ``mu_max``, ``rho_diff``,
         ``rel_diff`` (rho_diff / rho_max_linear), ``sigma``, ``peak_deflection_m``, ``residual``,
         ``multiplier_error``, ``liouville_residual``, ``converged``, ``method``, ``start`` (Newton's start,
-        :func:`orbit_case`), and of the orbit's
+        :func:`orbit_case`, without the first attempt's reason), and of the orbit's
         validity ``peak_deflection_ratio``, ``k_ee_min``, ``valid``, ``invalid_reason``.
     """
     rows = []
@@ -822,7 +822,7 @@ def orbit_summary(tables) -> pd.DataFrame:
                      "sigma": float(r["sigma"]), "peak_deflection_m": float(r["peak_deflection_m"]),
                      "residual": float(r["residual"]), "multiplier_error": float(r["multiplier_error"]),
                      "liouville_residual": float(r["liouville_residual"]), "converged": bool(r["converged"]),
-                     "method": str(r["method"]), "start": str(r.get("start", "rigid motion")),
+                     "method": str(r["method"]), "start": str(r.get("start", "rigid motion")).split(" (from")[0],
                      "peak_deflection_ratio": float(r["peak_deflection_ratio"]),
                      "k_ee_min": float(r["k_ee_min"]), "valid": bool(r["valid"]),
                      "invalid_reason": str(r["invalid_reason"])})

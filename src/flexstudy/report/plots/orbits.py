@@ -50,7 +50,8 @@ def fig_orbit_deflection(paths: pd.DataFrame, summary: pd.DataFrame | None = Non
         axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
         for ax, cid in zip(axes, cases):
             d = paths[paths["case"] == cid]
-            for resp, sty in (("linear", LINEAR), ("orbit", ORBIT)):
+            # the dashed linear response on top: where the two coincide, both stay visible
+            for resp, sty in (("orbit", ORBIT), ("linear", LINEAR)):
                 if resp == "orbit" and cid in failed:
                     continue  # the last Newton iterate of an orbit that did not converge is no orbit: not drawn
                 r = d[d["response"] == resp]
