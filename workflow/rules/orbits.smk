@@ -9,7 +9,8 @@ orbit_targets = PLAN.orbit_targets
 for _sid in PLAN.orbit_studies:
     _cases = [cid for _, cid in cases_of([_sid])]
 
-    # one job per study: an orbit costs 0.1-2 s, less than a job's start (imports, kernel load)
+    # one job per study: a default-run orbit costs 0.1-2 s, less than a job's start (imports, kernel load); the chain
+    # orbits of config/chains.yaml take up to minutes (docs/chains.md)
     rule:
         name:
             f"orbits_{_sid}"
