@@ -295,7 +295,7 @@ def test_the_fast_arm_path_builds_the_arm_of_the_file():
 
 
 def test_fastest_rows_carry_their_checks_and_active_set(grid):
-    """The fastest rows' active multipliers are those of an independent Floquet evaluation at their gains; the
+    """The fastest rows have their periodic response; their active multipliers are those of an independent Floquet evaluation at their gains; the
     tolerance check agrees with an independent brute force within 1e-3 in ln k; the other rows carry none."""
     from flexstudy.design.fastest import TOLERANCE_RADIUS
     from flexstudy.engine.sensitivity import ACTIVE_RTOL
@@ -304,6 +304,8 @@ def test_fastest_rows_carry_their_checks_and_active_set(grid):
     sw, pts, res = grid
     f = res["fastest"]
     assert (f["active_multipliers"] >= 1).all() and f["stationarity"].notna().all()
+    # the fastest gains' own periodic response judges them: deflection and stress, not K_ee alone
+    assert f[["peak_force1", "peak_tip_deflection", "peak_deflection_ratio", "peak_root_stress"]].notna().all().all()
     for other in ("design", "evaluate"):
         d = res[other]
         assert (d["active_multipliers"] == 0).all() and (d["active_moduli"] == "").all()

@@ -21,7 +21,7 @@ gains, the design's gains when designed, and a fixed scrambled Sobol' set of the
 
 **evaluate**: :math:`|\\rho|_{\\max}` and :math:`\\sigma` of fixed gains.
 
-**efforts** (designed and evaluated points that are stable): the periodic response
+**efforts** (designed, fastest and evaluated points that are stable): the periodic response
 (:func:`flexstudy.response.periodic.periodic_response`) and its actuator forces
 (:func:`flexstudy.response.inverse.inverse_dynamics`): peak :math:`|\\tau_j|`, peak
 :math:`|\\tau_j - \\tau_j^R|`, peak tip deflection :math:`|w_E|`, peak tip position error, with
@@ -329,7 +329,7 @@ def compute_points(sw: Sweep, points: pd.DataFrame, logger: logging.Logger | Non
         for r in rows_an:
             arm, gains = r.pop("_arm"), r.pop("_gains")
             n_act = arm.n_actuated
-            want = an in ("design", "evaluate") and r["converged"] and eff.get("enabled", True)
+            want = r["converged"] and eff.get("enabled", True)  # designed, fastest and stable evaluated gains
             vals, why = (_efforts(arm, r["omega"], gains, eff) if want else (None, ""))
             for j in range(arm.n_actuated):
                 r[f"peak_force{j + 1}"] = np.nan
