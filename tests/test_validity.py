@@ -284,3 +284,25 @@ def test_heatmap_dots_unresolved_and_needle_cells_and_says_so():
     df["reason"] = [reasons[0], reasons[1], "", ""]
     text = fig_sweep_heatmap(df, "length", "payload_mass", "decay_rate_min", sigma=None)._suptitle.get_text()
     assert "(1 point)" in text and "needle" not in text
+
+
+def test_heatmap_contours_skip_the_cells_outside_the_model():
+    """sigma contours are drawn over the coloured cells only: where sigma varies only across hatched (invalid)
+    cells there is no contour, and with include_invalid, which colours them, there is."""
+    from matplotlib.contour import ContourSet
+
+    from flexstudy.report.plots.sweeps import fig_sweep_heatmap
+
+    x, y = np.meshgrid([0.6, 0.8, 1.0], [0.0, 0.25, 0.5])
+    valid = np.ones(9, dtype=bool)
+    valid[[2, 5, 8]] = False  # the longest links
+    sigma = np.where(valid, -5.0, -5.0 - x.ravel() * 10)
+    df = pd.DataFrame({"length": x.ravel(), "payload_mass": y.ravel(), "converged": True, "valid": valid,
+                       "decay_rate": sigma})
+
+    def contours(fig):  # the white sigma contours (the black feasibility line is a contour too)
+        return [c for c in fig.axes[0].collections if isinstance(c, ContourSet) and len(c.levels) > 1]
+
+    assert contours(fig_sweep_heatmap(df, "length", "payload_mass", "decay_rate", sigma="decay_rate")) == []
+    assert contours(fig_sweep_heatmap(df, "length", "payload_mass", "decay_rate", sigma="decay_rate",
+                                      include_invalid=True))

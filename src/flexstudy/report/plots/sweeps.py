@@ -94,7 +94,9 @@ def _heatmap(df: pd.DataFrame, x: str, y: str, color: str, facet: str | None = N
             if sigma and sigma in sub.columns and sub[sigma].notna().all() and not U.any():
                 S = sub.pivot_table(index=y, columns=x, values=sigma, aggfunc="first").reindex(index=ys, columns=xs)
                 S = S.to_numpy(dtype=float)
-                if np.ptp(S) > 0:
+                S = np.where(F > 0.5, S, np.nan)  # contours over the coloured cells only, never the hatched ones
+                ok = np.isfinite(S)
+                if ok.sum() >= 4 and np.ptp(S[ok]) > 0:
                     cs = ax.contour(xs, ys, S, levels=6, colors="w", linewidths=0.8)
                     ax.clabel(cs, fontsize=6, fmt="%.3g")
         ax.set_xlabel(_label(x))
