@@ -298,3 +298,15 @@ def test_tr_config_budget_agrees_with_a_larger_one(tr_arm):
     assert a["status"] != "maxiter" and a["resolved"]
     sa, sb = decay_rate(a["rho_min"], w), decay_rate(b["rho_min"], w)
     assert abs(sa - sb) <= 0.02 * abs(sb)
+
+
+def test_check_moduli_never_passes_a_nan_on():
+    """A NaN among the check values (an engine failure) neither becomes the probe's fastest value nor hides the
+    slowest: the probe takes the finite minimum, the tolerance checks count the NaN as unbounded."""
+    from flexstudy.design.fastest import PROBE_POINTS, check_moduli
+
+    f = np.full(3 * PROBE_POINTS, np.log(1e-3))
+    f[0], f[1] = np.nan, np.log(1e-4)
+    f[PROBE_POINTS] = np.nan
+    probe, tolerant, needle = check_moduli(f, 1e-3)
+    assert probe == pytest.approx(1e-4) and tolerant == np.inf and needle == pytest.approx(1e-3)

@@ -594,7 +594,8 @@ def check_moduli(f: np.ndarray, rho: float) -> tuple[float, float, float]:
     largest within :data:`TOLERANCE_RADIUS` and within :data:`NEEDLE_RADIUS` (a non-finite value counts as inf)."""
     f = np.asarray(f, dtype=float)
     fprobe, f_tol, f_needle = np.split(f, 3)
-    probe = float(np.exp(np.min(fprobe))) if np.isfinite(fprobe).any() else float(rho)
+    probe = float(np.exp(np.min(np.where(np.isfinite(fprobe), fprobe, np.inf)))) if np.isfinite(fprobe).any() \
+        else float(rho)  # a non-finite probe value never counts as the fastest
     worst = [float(np.exp(np.max(np.where(np.isnan(x), np.inf, x)))) for x in (f_tol, f_needle)]
     return probe, worst[0], worst[1]
 
