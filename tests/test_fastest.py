@@ -70,7 +70,8 @@ def test_check_polish_rejects_bad_settings():
     assert check_polish(None) is None
     assert check_polish({"starts": 3})["evaluations"] == 30000
     for bad, key in (({"starts": 0}, "starts"), ({"sigma": -1.0}, "sigma"), ({"evaluations": 2.5}, "evaluations"),
-                     ({"popsize": 2}, "popsize"), ({"seed": 1}, "seed"), (5, "polish")):
+                     ({"popsize": 2}, "popsize"), ({"seed": 1}, "seed"), (5, "polish"), ({"refine": -0.1}, "refine"),
+                     ({"refine": True}, "refine")):
         with pytest.raises(ConfigError, match=key):
             check_polish(bad)
 
@@ -85,6 +86,25 @@ def test_polish_never_worsens_the_bfgs_result(single_link_arm):
     assert b["rho_min"] <= a["rho_min"]
     assert len(b["polished_rho"]) == 1
     assert b["status"].startswith("cma: ") == (b["rho_min"] < a["rho_min"])
+
+
+def test_the_local_restart_never_worsens_the_polish(single_link_arm):
+    """10 pi from (20, 6), two BFGS iterations and a short polish (48 values), far from the minimum near (605, 25.6):
+    the polish's local restart (``refine``) goes on from the polish's point, and only a lower value at the search's
+    tolerance replaces it; the status says which gave the result."""
+    w = 10 * math.pi
+    kw = dict(starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1, maxiter=2)
+    pol = {"starts": 1, "evaluations": 48, "popsize": 8}
+    a = fastest_decay(single_link_arm, w, BOX, polish=pol, **kw)
+    b = fastest_decay(single_link_arm, w, BOX, polish={**pol, "refine": 0.01}, **kw)
+    assert "refined" not in a["status"]
+    assert b["rho_min"] < a["rho_min"] and b["status"].startswith("cma: refined: ")
+    # started from the minimum's neighbourhood, the restart finds nothing lower and the polish's point stays
+    kw = dict(starts_from=[{"kp1": 605.6, "kd1": 25.65}], candidates=0, starts=1)
+    c = fastest_decay(single_link_arm, w, BOX, polish={**pol, "evaluations": 600}, **kw)
+    d = fastest_decay(single_link_arm, w, BOX, polish={**pol, "evaluations": 600, "refine": 0.01}, **kw)
+    assert d["rho_min"] <= c["rho_min"]
+    assert ("refined" in d["status"]) == (d["rho_min"] < c["rho_min"])
 
 
 def test_the_probe_names_a_result_that_is_not_a_minimum(single_link_arm):
@@ -282,12 +302,14 @@ def test_single_link_default_budget_agrees_with_a_larger_one(single_link_arm, de
     assert abs(a["decay_rate"] - b["decay_rate"]) <= 0.02 * abs(b["decay_rate"])
 
 
-def test_tr_config_budget_agrees_with_a_larger_one(tr_arm):
-    """T-R at 2 pi, from its design and the paper's gains: the config's settings (switched off in the default
-    run; BFGS, then the CMA-ES polish) and 4 x their Sobol candidates and starts give sigma_min within 2 %."""
+def test_tr_small_budget_agrees_with_a_larger_one(tr_arm):
+    """T-R at 2 pi, from its design and the paper's gains: a small budget (16 Sobol points, 2 starts, 30 iterations,
+    the CMA-ES polish from the best end point with population 64) and 4 x its Sobol candidates and starts give
+    sigma_min within 2 %.  (The config's larger budget, which π needs, is compared with 4 x it by
+    benchmarks/fastest_budgets.py: minutes per case.)"""
     from flexstudy.papers.reference import PAPERS
 
-    spec = _budget("tr_manipulator")
+    spec = {"candidates": 16, "starts": 2, "maxiter": 30, "xtol": 1e-3, "polish": {"starts": 1, "popsize": 64}}
     box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
     designed = {"kp1": 9.0949, "kp2": 0.41216, "kd1": 11.25, "kd2": 0.075883}  # the 2 pi Taguchi design
     paper = PAPERS["tr_2022"]["gains"]["2pi"]

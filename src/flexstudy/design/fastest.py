@@ -19,7 +19,7 @@ of the periodic response:
   ``candidates`` scrambled Sobol points of the box (one batched value call), ``starts`` in all;
 * **torque limit** (optional, N m): a trial point whose periodic response exceeds the limit is
   rejected by the line search (the feasible set is approached from inside);
-* **polish** (optional, ``polish: {starts, evaluations, sigma, popsize}``): from the best ``starts``
+* **polish** (optional, ``polish: {starts, evaluations, sigma, popsize, refine}``): from the best ``starts``
   distinct BFGS end points, the covariance-matrix-adaptation evolution strategy (CMA-ES, the
   maintained ``cma`` package) on the values alone, in the box, with a large population (32:
   more global than the package's default of 8, the remedy of IPOP-CMA-ES for many local minima).
@@ -32,8 +32,12 @@ of the periodic response:
   as it treats a cone.  It ranks with the engine at a fixed step count (the smallest
   :math:`64\\cdot 2^j` that gives |rho|max at its start to :data:`RANK_RTOL` of the adaptive
   value: a smooth function of the gains, unlike the adaptive count, which grows near a
-  coalescence); its best point is re-evaluated at the search's tolerance and replaces the BFGS
-  point only where it is lower there;
+  coalescence).  Optionally (``refine``, a first step in ln k), CMA-ES restarts from the polish's
+  best point with a fresh covariance, that small step and :data:`REFINE_POPSIZE`, ranked at the
+  search's tolerance: the large population stops (``noeffectaxis``) where its covariance has grown
+  too ill-conditioned to follow a narrow valley of coalescences, and the local restart goes on
+  along it (the T-R study at pi).  The polish's best point is re-evaluated at the search's
+  tolerance and replaces the BFGS point only where it is lower there;
 * **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
   :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
   :data:`PROBE_AGREE`, the row's ``note`` says the result is not a minimum (an upper bound);
@@ -117,9 +121,11 @@ RANK_RTOL, MAX_RANK_STEPS = 1e-6, 8192
 #: CMA-ES stops when its best value has moved by less than this over its recent generations (``tolfunhist``;
 #: in ln|rho|max, i.e. 1e-6 / T in the decay rate).
 TOLFUNHIST = 1e-6
-#: The polish's defaults: end points polished, largest number of values per polish, CMA-ES's first step in ln k
-#: and its population.
-POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32}
+#: The polish's defaults: end points polished, largest number of values per polish, CMA-ES's first step in ln k,
+#: its population, and the first step of the local restart from its best point (0: none).
+POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32, "refine": 0.0}
+#: The population of the polish's local restart (``refine``).
+REFINE_POPSIZE = 32
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -321,13 +327,15 @@ def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
     if extra:
         raise ConfigError(f"{where}: unexpected keys {extra}; expected some of {sorted(POLISH_DEFAULTS)}")
     out = {**POLISH_DEFAULTS, **polish}
-    for key, low, integer in (("starts", 1, True), ("evaluations", 10, True), ("sigma", 0.0, False), ("popsize", 4, True)):
+    for key, low, integer in (("starts", 1, True), ("evaluations", 10, True), ("sigma", 0.0, False), ("popsize", 4, True),
+                              ("refine", None, False)):
         v = out[key]
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > low - (1 if integer else 0)
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and \
+            (v >= 0 if low is None else v > low - (1 if integer else 0))
         if integer:
             ok = ok and float(v) == int(v)
         if not ok:
-            want = f"an integer >= {low}" if integer else "a number > 0"
+            want = f"an integer >= {low}" if integer else ("a number >= 0" if low is None else "a number > 0")
             raise ConfigError(f"{where}.{key}: expected {want}; got {v!r}")
     out["starts"], out["evaluations"], out["popsize"] = int(out["starts"]), int(out["evaluations"]), int(out["popsize"])
     return out
@@ -408,7 +416,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         ``tol`` of |rho|max (default :data:`FASTEST_TOL`); the objective is
         :math:`\\ln\\max(|\\rho|_{\\max}, 100\\,tol)`, flat where the engine does not resolve it.
     polish : dict, optional
-        ``starts``, ``evaluations``, ``sigma``, ``popsize`` of the CMA-ES polish (module docstring;
+        ``starts``, ``evaluations``, ``sigma``, ``popsize``, ``refine`` of the CMA-ES polish (module docstring;
         :data:`POLISH_DEFAULTS`); none by default.
 
     Returns
@@ -417,7 +425,8 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         ``gains``, ``rho_min``, ``liouville_residual``, ``error_estimate``, ``evaluations`` (points
         evaluated), ``gradients`` (of them, with the gradient), ``engine_calls`` (engine solves: values,
         tangents and their refinements), ``iterations`` (BFGS's, of the start the result comes from),
-        ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result),
+        ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result,
+        ``"cma: refined: <stop reasons>"`` where its local restart did),
         ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``probe_rho`` (the
         smallest |rho|max of the probe, floored at the resolution like the objective; the result's own
         where no probe point meets the torque limit), ``tolerant_rho`` and ``needle_rho`` (the largest
@@ -530,9 +539,18 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                     break
                 steps *= 2
             steps = min(steps, MAX_RANK_STEPS)
-            polished.append(cma_box(lambda X, steps=steps: ranked(X, steps), res["X"][i], lo, hi,
-                                    sigma=polish["sigma"], evaluations=polish["evaluations"],
-                                    popsize=polish["popsize"], seed=seed + 1 + j))
+            p_ = cma_box(lambda X, steps=steps: ranked(X, steps), res["X"][i], lo, hi, sigma=polish["sigma"],
+                         evaluations=polish["evaluations"], popsize=polish["popsize"], seed=seed + 1 + j)
+            if polish["refine"] > 0:
+                # a local restart from the polish's best point: a fresh covariance and a small first step, ranked at
+                # the search's tolerance (the large population's strategy stops where its covariance has grown too
+                # ill-conditioned to follow a narrow valley on)
+                r_ = cma_box(lambda X: over_torque(np.exp(X), values(X, tol=tol)), p_["x"], lo, hi,
+                             sigma=polish["refine"], evaluations=polish["evaluations"], popsize=REFINE_POPSIZE,
+                             seed=seed + 1 + j)
+                if r_["f"] < float(values(p_["x"][None], tol=tol)[0]):  # both at the search's tolerance
+                    p_ = {**r_, "status": "refined: " + r_["status"]}
+            polished.append(p_)
         if polished:
             Xp = np.array([p_["x"] for p_ in polished])
             fp = evaluate(Xp, False)[0]  # at the search's tolerance
