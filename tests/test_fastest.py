@@ -302,14 +302,13 @@ def test_single_link_default_budget_agrees_with_a_larger_one(single_link_arm, de
     assert abs(a["decay_rate"] - b["decay_rate"]) <= 0.02 * abs(b["decay_rate"])
 
 
-def test_tr_small_budget_agrees_with_a_larger_one(tr_arm):
-    """T-R at 2 pi, from its design and the paper's gains: a small budget (16 Sobol points, 2 starts, 30 iterations,
-    the CMA-ES polish from the best end point with population 64) and 4 x its Sobol candidates and starts give
-    sigma_min within 2 %.  (The config's larger budget, which π needs, is compared with 4 x it by
-    benchmarks/fastest_budgets.py: minutes per case.)"""
+def test_tr_config_budget_agrees_with_a_larger_one(tr_arm):
+    """T-R at 2 pi, from its design and the paper's gains: the config's settings (switched off in the default
+    run; BFGS, then the CMA-ES polish and its local restart) and 4 x their Sobol candidates and starts give
+    sigma_min within 2 %."""
     from flexstudy.papers.reference import PAPERS
 
-    spec = {"candidates": 16, "starts": 2, "maxiter": 30, "xtol": 1e-3, "polish": {"starts": 1, "popsize": 64}}
+    spec = _budget("tr_manipulator")
     box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
     designed = {"kp1": 9.0949, "kp2": 0.41216, "kd1": 11.25, "kd2": 0.075883}  # the 2 pi Taguchi design
     paper = PAPERS["tr_2022"]["gains"]["2pi"]

@@ -33,10 +33,11 @@ of the periodic response:
   :math:`64\\cdot 2^j` that gives |rho|max at its start to :data:`RANK_RTOL` of the adaptive
   value: a smooth function of the gains, unlike the adaptive count, which grows near a
   coalescence).  Optionally (``refine``, a first step in ln k), CMA-ES restarts from the polish's
-  best point with a fresh covariance, that small step and :data:`REFINE_POPSIZE`, ranked at the
-  search's tolerance: the large population stops (``noeffectaxis``) where its covariance has grown
-  too ill-conditioned to follow a narrow valley of coalescences, and the local restart goes on
-  along it (the T-R study at pi).  The polish's best point is re-evaluated at the search's
+  best point with a fresh covariance, that small step, :data:`REFINE_POPSIZE` and at most
+  :data:`REFINE_EVALUATIONS` values, ranked like the polish at the step count of its start: the
+  large population stops (``noeffectaxis``) where its covariance has grown too ill-conditioned to
+  follow a narrow valley of coalescences, and the local restart goes on along it (the T-R study
+  at pi); it replaces the polish's point only where it is lower at the search's tolerance.  The polish's best point is re-evaluated at the search's
   tolerance and replaces the BFGS point only where it is lower there;
 * **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
   :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
@@ -124,8 +125,8 @@ TOLFUNHIST = 1e-6
 #: The polish's defaults: end points polished, largest number of values per polish, CMA-ES's first step in ln k,
 #: its population, and the first step of the local restart from its best point (0: none).
 POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32, "refine": 0.0}
-#: The population of the polish's local restart (``refine``).
-REFINE_POPSIZE = 32
+#: The population and the largest number of values of the polish's local restart (``refine``).
+REFINE_POPSIZE, REFINE_EVALUATIONS = 32, 3000
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -525,11 +526,11 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             if len(ends) < polish["starts"] and np.isfinite(res["f"][i]) and \
                     all(np.max(np.abs(res["X"][i] - res["X"][j])) > DISTINCT_START for j in ends):
                 ends.append(i)
-        for j, i in enumerate(ends):
-            # the ranking's step count: the smallest 64 * 2^j whose |rho|max at the start agrees with the
-            # adaptive value to RANK_RTOL (a fixed count is a smooth function of the gains, unlike the adaptive
-            # one, and near a coalescence far cheaper; the result is re-evaluated adaptively below)
-            g_ = {n: np.exp(res["X"][i])[None, g] for g, n in enumerate(names)}
+        def rank_steps(x):
+            # the ranking's step count: the smallest 64 * 2^j whose |rho|max at x agrees with the adaptive value
+            # to RANK_RTOL (a fixed count is a smooth function of the gains, unlike the adaptive one, and near a
+            # coalescence far cheaper; the result is re-evaluated adaptively below)
+            g_ = {n: np.exp(x)[None, g] for g, n in enumerate(names)}
             ref = float(floquet(arm, omega, g_, tol=tol).rho_max[0])
             count["calls"] += 1
             steps = 64
@@ -538,17 +539,22 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                 if abs(float(floquet(arm, omega, g_, steps=steps).rho_max[0]) / ref - 1.0) <= RANK_RTOL:
                     break
                 steps *= 2
-            steps = min(steps, MAX_RANK_STEPS)
+            return min(steps, MAX_RANK_STEPS)
+
+        for j, i in enumerate(ends):
+            steps = rank_steps(res["X"][i])
             p_ = cma_box(lambda X, steps=steps: ranked(X, steps), res["X"][i], lo, hi, sigma=polish["sigma"],
                          evaluations=polish["evaluations"], popsize=polish["popsize"], seed=seed + 1 + j)
             if polish["refine"] > 0:
-                # a local restart from the polish's best point: a fresh covariance and a small first step, ranked at
-                # the search's tolerance (the large population's strategy stops where its covariance has grown too
-                # ill-conditioned to follow a narrow valley on)
-                r_ = cma_box(lambda X: over_torque(np.exp(X), values(X, tol=tol)), p_["x"], lo, hi,
-                             sigma=polish["refine"], evaluations=polish["evaluations"], popsize=REFINE_POPSIZE,
+                # a local restart from the polish's best point: a fresh covariance and a small first step, ranked
+                # at the step count of that point (the large population's strategy stops where its covariance
+                # has grown too ill-conditioned to follow a narrow valley on)
+                steps = rank_steps(p_["x"])
+                r_ = cma_box(lambda X, steps=steps: ranked(X, steps), p_["x"], lo, hi, sigma=polish["refine"],
+                             evaluations=min(polish["evaluations"], REFINE_EVALUATIONS), popsize=REFINE_POPSIZE,
                              seed=seed + 1 + j)
-                if r_["f"] < float(values(p_["x"][None], tol=tol)[0]):  # both at the search's tolerance
+                fr, fp_ = values(np.array([r_["x"], p_["x"]]), tol=tol)  # both at the search's tolerance
+                if fr < fp_:
                     p_ = {**r_, "status": "refined: " + r_["status"]}
             polished.append(p_)
         if polished:
