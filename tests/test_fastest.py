@@ -331,3 +331,12 @@ def test_check_moduli_never_passes_a_nan_on():
     f[PROBE_POINTS] = np.nan
     probe, tolerant, needle = check_moduli(f, 1e-3)
     assert probe == pytest.approx(1e-4) and tolerant == np.inf and needle == pytest.approx(1e-3)
+
+
+def test_the_note_names_which_stage_hit_its_evaluation_limit():
+    from flexstudy.design.fastest import result_note
+
+    assert result_note(1e-3, 1e-7, "cma: maxfevals").startswith("the polish stopped at its evaluation limit")
+    assert result_note(1e-3, 1e-7, "cma: refined: maxfevals").startswith(
+        "the polish's local restart stopped at its evaluation limit")
+    assert result_note(1e-3, 1e-7, "cma: refined: tolfunhist") == ""

@@ -37,8 +37,9 @@ of the periodic response:
   :data:`REFINE_EVALUATIONS` values, ranked like the polish at the step count of its start: the
   large population stops (``noeffectaxis``) where its covariance has grown too ill-conditioned to
   follow a narrow valley of coalescences, and the local restart goes on along it (the T-R study
-  at pi); it replaces the polish's point only where it is lower at the search's tolerance.  The polish's best point is re-evaluated at the search's
-  tolerance and replaces the BFGS point only where it is lower there;
+  at pi); it replaces the polish's point only where it is lower at the search's tolerance.  The
+  polish's best point is re-evaluated at the search's tolerance and replaces the BFGS point only
+  where it is lower there;
 * **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
   :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
   :data:`PROBE_AGREE`, the row's ``note`` says the result is not a minimum (an upper bound);
@@ -650,7 +651,8 @@ def _bound_note(rho_min: float, floor: float, status: str, probe_rho: float) -> 
     if status == "maxiter":
         notes.append("the search stopped at its iteration limit")
     if "maxfevals" in status:
-        notes.append("the polish stopped at its evaluation limit")
+        notes.append("the polish's local restart stopped at its evaluation limit" if "refined" in status else
+                     "the polish stopped at its evaluation limit")
     return "; ".join(notes) + ": rho_min and the decay rate are upper bounds" if notes else ""
 
 
