@@ -200,7 +200,7 @@ def test_an_orbit_not_found_from_the_rigid_motion_is_sought_from_the_linear_resp
     assert starts[0] is None and np.array_equal(starts[1], lin[["y1", "y2", "dy1", "dy2"]].iloc[0].to_numpy(float))
     r = summary.iloc[0]
     assert bool(r["converged"]) and r["reason"] == ""
-    assert r["start"] == "linear periodic response at t = 0 (from the rigid motion: forced)"
+    assert r["start"] == "linear periodic response at t = 0" and r["first_reason"] == "forced"
     assert match_multipliers(summary["mu_re"].to_numpy() + 1j * summary["mu_im"].to_numpy(),
                              direct.multipliers) <= 10 * direct.multiplier_tol
     assert orbits.orbit_summary([summary])["start"].iloc[0] == "linear periodic response at t = 0"
@@ -208,5 +208,5 @@ def test_an_orbit_not_found_from_the_rigid_motion_is_sought_from_the_linear_resp
     monkeypatch.setattr(orbits, "periodic_orbit",
                         lambda *a, **kw: dataclasses.replace(real(*a, **kw), converged=False, reason="forced"))
     r = orbit_case(SL, omega, gains, lin, "sl", "10pi")[0].iloc[0]
-    assert not r["converged"] and r["start"] == "rigid motion"
+    assert not r["converged"] and r["start"] == "rigid motion" and r["first_reason"] == ""
     assert r["reason"] == "forced; from the linear periodic response at t = 0: forced"

@@ -810,7 +810,7 @@ def orbit_summary(tables) -> pd.DataFrame:
         ``study``, ``case``, ``omega_over_pi``, ``rho_max_linear``, ``mu_max``, ``rho_diff``,
         ``rel_diff`` (rho_diff / rho_max_linear), ``sigma``, ``peak_deflection_m``, ``residual``,
         ``multiplier_error``, ``liouville_residual``, ``converged``, ``method``, ``start`` (Newton's start,
-        :func:`orbit_case`, without the first attempt's reason), and of the orbit's
+        :func:`orbit_case`), and of the orbit's
         validity ``peak_deflection_ratio``, ``k_ee_min``, ``valid``, ``invalid_reason``.
     """
     rows = []
@@ -822,7 +822,7 @@ def orbit_summary(tables) -> pd.DataFrame:
                      "sigma": float(r["sigma"]), "peak_deflection_m": float(r["peak_deflection_m"]),
                      "residual": float(r["residual"]), "multiplier_error": float(r["multiplier_error"]),
                      "liouville_residual": float(r["liouville_residual"]), "converged": bool(r["converged"]),
-                     "method": str(r["method"]), "start": str(r.get("start", "rigid motion")).split(" (from")[0],
+                     "method": str(r["method"]), "start": str(r.get("start", "rigid motion")),
                      "peak_deflection_ratio": float(r["peak_deflection_ratio"]),
                      "k_ee_min": float(r["k_ee_min"]), "valid": bool(r["valid"]),
                      "invalid_reason": str(r["invalid_reason"])})
@@ -860,8 +860,9 @@ def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: st
     Returns
     -------
     summary : DataFrame
-        :func:`orbit_table`'s multiplier rows, with ``start``: Newton's start, the rigid motion (y = 0), or,
-        where no orbit converged from there, the linear periodic response at t = 0 (with the first reason).
+        :func:`orbit_table`'s multiplier rows, with ``start``: Newton's start, ``"rigid motion"`` (y = 0), or,
+        where no orbit converged from there, ``"linear periodic response at t = 0"``; and ``first_reason``:
+        why the rigid motion's attempt failed where the second start was taken (else empty).
     paths : DataFrame
         Tidy: ``response`` ("orbit" or "linear"), ``t`` (s), ``w_E`` (tip deflection, m), ``y1..yn``,
         with the case columns ``study``, ``case``, ``omega_over_pi``.
@@ -876,7 +877,7 @@ def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: st
         raise ConfigError(f"{study}/{case}: periodic table: missing columns {missing}")
     summary, traj, orbit = orbit_table(arm, omega, gains, study=study, case=case, rho_linear=rho, logger=logger,
                                        validity=validity, **s)
-    start = "rigid motion"
+    start, first_reason = "rigid motion", ""
     if not orbit.converged and float(periodic["t"].iloc[0]) == 0.0:
         # Newton again from the linear periodic response at t = 0, where a stable orbit of small deflection lies
         # close (the nonlinear check starts there too)
@@ -887,10 +888,10 @@ def orbit_case(arm, omega: float, gains: dict, periodic: pd.DataFrame, study: st
                                  validity=validity, x0=x_lin, **s)
         if o2.converged:
             summary, traj = s2, t2
-            start = f"linear periodic response at t = 0 (from the rigid motion: {orbit.reason})"
+            start, first_reason = "linear periodic response at t = 0", orbit.reason
         else:
             summary["reason"] = f"{orbit.reason}; from the linear periodic response at t = 0: {o2.reason}"
-    summary["start"] = start
+    summary["start"], summary["first_reason"] = start, first_reason
     lin = periodic[["t"] + ycols].copy()
     lin["w_E"] = arm.mode_tip_deflection(lin[ycols].to_numpy(float))
     lin.insert(0, "response", "linear")
