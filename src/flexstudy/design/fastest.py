@@ -329,15 +329,17 @@ def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
     if extra:
         raise ConfigError(f"{where}: unexpected keys {extra}; expected some of {sorted(POLISH_DEFAULTS)}")
     out = {**POLISH_DEFAULTS, **polish}
-    for key, low, integer in (("starts", 1, True), ("evaluations", 10, True), ("sigma", 0.0, False), ("popsize", 4, True),
-                              ("refine", None, False)):
+    # (key, the least value allowed, integer, whether the least value itself is allowed)
+    for key, low, integer, closed in (("starts", 1, True, True), ("evaluations", 10, True, True),
+                                      ("sigma", 0.0, False, False), ("popsize", 4, True, True),
+                                      ("refine", 0.0, False, True)):
         v = out[key]
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and \
-            (v >= 0 if low is None else v > low - (1 if integer else 0))
+            (v >= low if closed else v > low)
         if integer:
             ok = ok and float(v) == int(v)
         if not ok:
-            want = f"an integer >= {low}" if integer else ("a number >= 0" if low is None else "a number > 0")
+            want = f"an integer >= {low}" if integer else f"a number {'>=' if closed else '>'} {low:g}"
             raise ConfigError(f"{where}.{key}: expected {want}; got {v!r}")
     out["starts"], out["evaluations"], out["popsize"] = int(out["starts"]), int(out["evaluations"]), int(out["popsize"])
     return out
