@@ -2,11 +2,12 @@
 
 Run from the repository root::
 
-    python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0] [--overlay F] [--study S]
+    python benchmarks/fastest_budgets.py [--sweep-points 6] [--seed 0] [--overlay F] [--study S] [--jobs 2]
 
 ``--overlay`` updates ``config/config.yaml`` with a YAML file key by key; ``--study`` keeps one
 study's cases, and runs them also where the study's ``fastest_decay`` is switched off
-(``enabled: false``, the T-R study of the default config).
+(``enabled: false``, the T-R study of the default config); ``--jobs 2`` runs the two budgets of a study's
+cases side by side in two processes (each timed on its own).
 
 With BLAS/OpenMP pinned to one thread:
 
@@ -15,7 +16,7 @@ With BLAS/OpenMP pinned to one thread:
   timed), then :func:`flexstudy.design.fastest.fastest_table` runs with the study's
   ``fastest_decay`` settings (the default budget) and with a larger one: 4 x the Sobol
   candidates (at least 64) and 4 x the starts, the same ``maxiter`` and ``xtol``, and with a
-  polish twice the polished end points, each with twice the population;
+  polish twice the polished end points, each with twice the population, and 4 x its hops;
 * **sweep points**: ``--sweep-points`` points of ``single_link_length_payload``
   (``config/sweeps.yaml``) drawn with ``--seed``, the sweep's ``fastest`` analysis alone
   (reference and Sobol starts) with the sweep's budget and with 4 x its candidates, 4 x its
@@ -76,10 +77,17 @@ def larger(spec: dict, xtol_factor: float = 1.0) -> dict:
     out["starts"] = 4 * int(spec.get("starts", 1))
     if spec.get("polish") is not None:  # twice the polishes, each with twice the population
         pol = check_polish(spec["polish"])
-        out["polish"] = {**pol, "starts": 2 * pol["starts"], "popsize": 2 * pol["popsize"]}
+        out["polish"] = {**pol, "starts": 2 * pol["starts"], "popsize": 2 * pol["popsize"], "hops": 4 * pol["hops"]}
     if xtol_factor != 1.0:
         out["xtol"] = float(spec.get("xtol", FASTEST_DEFAULTS["xtol"])) * xtol_factor
     return out
+
+
+def timed_table(arm, cases, spec):
+    """:func:`fastest_table` with ``spec`` and its time (``time.perf_counter``, s)."""
+    t0 = time.perf_counter()
+    table = fastest_table(arm, cases, **spec)
+    return table, time.perf_counter() - t0
 
 
 def paper_cases(overlay=None, study=None):
@@ -159,23 +167,27 @@ def main():
     ap.add_argument("--no-cases", action="store_true", help="only the sweep points")
     ap.add_argument("--overlay", help="a YAML file updating config/config.yaml key by key")
     ap.add_argument("--study", help="only this study's cases")
+    ap.add_argument("--jobs", type=int, choices=(1, 2), default=1, help="2: the two budgets of a study side by side")
     args = ap.parse_args()
     counts, total = np.zeros(3, dtype=int), 0
     default_s = 0.0
     floor = RESOLUTION * FASTEST_TOL
     for sid, (arm, cases, spec) in ({} if args.no_cases else paper_cases(args.overlay, args.study)).items():
-        t0 = time.perf_counter()
-        ta = fastest_table(arm, cases, **spec)
-        t1 = time.perf_counter()
         big = larger(spec)
-        tb = fastest_table(arm, cases, **big)
-        t2 = time.perf_counter()
-        default_s += t1 - t0
+        if args.jobs > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(2) as pool:
+                fa, fb = (pool.submit(timed_table, arm, cases, s_) for s_ in (spec, big))
+                (ta, da), (tb, db) = fa.result(), fb.result()
+        else:
+            (ta, da), (tb, db) = timed_table(arm, cases, spec), timed_table(arm, cases, big)
+        default_s += da
         rows = [(f"{sid} {ra['case']} ({ra['status']}; {rb['status']})", ra["omega"], ra["rho_min"], rb["rho_min"],
                  floor, "needle" in ra["note"]) for (_, ra), (_, rb) in zip(ta.iterrows(), tb.iterrows())]
         counts += show(f"{sid}: fastest_table, {len(rows)} cases", rows, spec, big)
         total += len(rows)
-        print(f"  time: A {t1 - t0:.2f} s, B {t2 - t1:.2f} s")
+        print(f"  time: A {da:.2f} s, B {db:.2f} s{' (side by side)' if args.jobs > 1 else ''}")
     if args.sweep_points:
         rows, sa, sb, ba, bb = sweep_rows(args.sweep_points, args.seed)
         counts += show(f"sweep {SWEEP}: fastest analysis, {len(rows)} points (seed {args.seed})", rows, ba, bb)

@@ -122,7 +122,7 @@ studies:
       starts: 2
       maxiter: 30
       xtol: 1.0e-3
-      polish: {starts: 1, popsize: 64, refine: 0.01}   # CMA-ES from the best BFGS end point, then a local restart
+      polish: {starts: 1, popsize: 64, refine: 0.01, hops: 16}   # CMA-ES from the best BFGS end point, a local restart, 16 hops
     # the orbit of every case (docs/orbits.md), and its continuation over Omega from the designed 1pi gains
     continuations:
       designed_1pi: {parameter: omega_over_pi, case: 1pi, range: [0.5, 3.0], ds: 0.3, ds_max: 0.8, max_points: 60}

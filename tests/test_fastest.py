@@ -71,9 +71,11 @@ def test_check_polish_rejects_bad_settings():
     assert check_polish({"starts": 3})["evaluations"] == 30000
     for bad, key in (({"starts": 0}, "starts"), ({"sigma": -1.0}, "sigma"), ({"evaluations": 2.5}, "evaluations"),
                      ({"popsize": 2}, "popsize"), ({"seed": 1}, "seed"), (5, "polish"), ({"refine": -0.1}, "refine"),
-                     ({"refine": True}, "refine")):
+                     ({"refine": True}, "refine"), ({"hops": -1}, "hops"), ({"hops": 2.5}, "hops"),
+                     ({"hops": 4}, "hops"), ({"hops": 4, "refine": 0.0}, "refine")):
         with pytest.raises(ConfigError, match=key):
             check_polish(bad)
+    assert check_polish({"hops": 4, "refine": 0.01})["hops"] == 4
 
 
 def test_polish_never_worsens_the_bfgs_result(single_link_arm):
@@ -319,6 +321,35 @@ def test_tr_config_budget_agrees_with_a_larger_one(tr_arm):
     assert a["status"] != "maxiter" and a["resolved"]
     sa, sb = decay_rate(a["rho_min"], w), decay_rate(b["rho_min"], w)
     assert abs(sa - sb) <= 0.02 * abs(sb)
+
+
+def test_the_hops_leave_the_polish_s_valley_for_a_lower_one(tr_arm):
+    """T-R at pi, from the end point of the config's polish (its local restart stays in this valley at tol 1e-9 to
+    1e-11, docs/designs.md): the hops end in other valleys, and the one whose local restart goes lowest replaces the
+    start; the result's |rho|max, checked at a fixed 16384 steps (another discretisation than the search's), is
+    below a third of the start's, and the status and ``valleys`` say the hops gave it.  Hops are skipped where the
+    best point is already below the resolution."""
+    box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
+    start = {"kp1": 29.992043561634233, "kp2": 0.13159483385213888, "kd1": 12.962862731409958,
+             "kd2": 0.01913219937315389}  # where the config's budget A stops (rho_min 6.25e-7)
+    w = math.pi
+    names = list(tr_arm.gain_names)
+
+    def fixed(g):
+        return float(flexstudy.floquet(tr_arm, w, {n: np.array([g[n]]) for n in names}, steps=16384).rho_max[0])
+
+    rho0 = fixed(start)
+    kw = dict(starts_from=[start], candidates=0, starts=1, maxiter=1)
+    r = fastest_decay(tr_arm, w, box, polish={"evaluations": 64, "sigma": 0.01, "refine": 0.01, "hops": 8}, **kw)
+    assert r["status"].startswith("cma: hopped: ") and r["valleys"] >= 1
+    assert fixed(r["gains"]) < rho0 / 3
+    assert fixed(r["gains"]) == pytest.approx(r["rho_min"], rel=0.05)
+    # from a point below the resolution (the config's budget with its hops stops there, |rho|max 8.4e-8) no hops run
+    deep = {"kp1": 29.425183195968053, "kp2": 0.14305727781501287, "kd1": 12.848363877133616,
+            "kd2": 0.022989964096766437}
+    r = fastest_decay(tr_arm, w, box, polish={"evaluations": 64, "sigma": 0.01, "refine": 0.01, "hops": 8},
+                      **{**kw, "starts_from": [deep]})
+    assert not r["resolved"] and r["valleys"] == 0 and "hopped" not in r["status"]
 
 
 def test_check_moduli_never_passes_a_nan_on():

@@ -19,7 +19,7 @@ of the periodic response:
   ``candidates`` scrambled Sobol points of the box (one batched value call), ``starts`` in all;
 * **torque limit** (optional, N m): a trial point whose periodic response exceeds the limit is
   rejected by the line search (the feasible set is approached from inside);
-* **polish** (optional, ``polish: {starts, evaluations, sigma, popsize, refine}``): from the best ``starts``
+* **polish** (optional, ``polish: {starts, evaluations, sigma, popsize, refine, hops}``): from the best ``starts``
   distinct BFGS end points, the covariance-matrix-adaptation evolution strategy (CMA-ES, the
   maintained ``cma`` package) on the values alone, in the box, with a large population (32:
   more global than the package's default of 8, the remedy of IPOP-CMA-ES for many local minima).
@@ -39,7 +39,15 @@ of the periodic response:
   follow a narrow valley of coalescences, and the local restart goes on along it (the T-R study
   at pi); it replaces the polish's point only where it is lower at the search's tolerance.  The
   polish's best point is re-evaluated at the search's tolerance and replaces the BFGS point only
-  where it is lower there;
+  where it is lower there.  Optionally (``hops``, with ``refine``), ``hops`` short local restarts
+  (first step ``refine``, at most :data:`HOP_EVALUATIONS` values each) start from random points
+  about the best point (normal, :data:`HOP_RADIUS` in ln k per gain); each distinct valley they
+  end in (:data:`DISTINCT_START` from the best point and from every better hop's end) is followed
+  by a full local restart, which replaces the best point only where it is lower at the search's
+  tolerance.  Near a minimum where multipliers coalesce, several narrow valleys run side by side,
+  and which leads lowest shows only at their ends (the T-R study at pi: a valley 0.1 in ln kp2 and
+  0.2 in ln kd2 from the one the polish follows goes below the engine's resolution); no hops where
+  the best point is already below the resolution;
 * **probe**: a brute force at :data:`PROBE_POINTS` random gains within :data:`PROBE_RADIUS` in
   :math:`\\ln k` of the result (one batched value call); if one of them decays faster by more than
   :data:`PROBE_AGREE`, the row's ``note`` says the result is not a minimum (an upper bound);
@@ -125,9 +133,12 @@ RANK_RTOL, MAX_RANK_STEPS = 1e-6, 8192
 TOLFUNHIST = 1e-6
 #: The polish's defaults: end points polished, largest number of values per polish, CMA-ES's first step in ln k,
 #: its population, and the first step of the local restart from its best point (0: none).
-POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32, "refine": 0.0}
+POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 32, "refine": 0.0, "hops": 0}
 #: The population and the largest number of values of the polish's local restart (``refine``).
 REFINE_POPSIZE, REFINE_EVALUATIONS = 32, 3000
+#: The hops (``hops``): short local restarts from random points, normally distributed about the best point with
+#: HOP_RADIUS in ln k per gain, of at most HOP_EVALUATIONS values each.
+HOP_RADIUS, HOP_EVALUATIONS = 0.1, 1000
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -332,7 +343,7 @@ def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
     # (key, the least value allowed, integer, whether the least value itself is allowed)
     for key, low, integer, closed in (("starts", 1, True, True), ("evaluations", 10, True, True),
                                       ("sigma", 0.0, False, False), ("popsize", 4, True, True),
-                                      ("refine", 0.0, False, True)):
+                                      ("refine", 0.0, False, True), ("hops", 0, True, True)):
         v = out[key]
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and \
             (v >= low if closed else v > low)
@@ -341,7 +352,11 @@ def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
         if not ok:
             want = f"an integer >= {low}" if integer else f"a number {'>=' if closed else '>'} {low:g}"
             raise ConfigError(f"{where}.{key}: expected {want}; got {v!r}")
-    out["starts"], out["evaluations"], out["popsize"] = int(out["starts"]), int(out["evaluations"]), int(out["popsize"])
+    if out["hops"] > 0 and out["refine"] == 0:
+        raise ConfigError(f"{where}.hops: expected 0 where `refine` is 0 (the hops take their first step from "
+                          f"`refine`); got hops {out['hops']!r} with refine 0")
+    for key in ("starts", "evaluations", "popsize", "hops"):
+        out[key] = int(out[key])
     return out
 
 
@@ -420,7 +435,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         ``tol`` of |rho|max (default :data:`FASTEST_TOL`); the objective is
         :math:`\\ln\\max(|\\rho|_{\\max}, 100\\,tol)`, flat where the engine does not resolve it.
     polish : dict, optional
-        ``starts``, ``evaluations``, ``sigma``, ``popsize``, ``refine`` of the CMA-ES polish (module docstring;
+        ``starts``, ``evaluations``, ``sigma``, ``popsize``, ``refine``, ``hops`` of the CMA-ES polish (module docstring;
         :data:`POLISH_DEFAULTS`); none by default.
 
     Returns
@@ -430,8 +445,10 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
         evaluated), ``gradients`` (of them, with the gradient), ``engine_calls`` (engine solves: values,
         tangents and their refinements), ``iterations`` (BFGS's, of the start the result comes from),
         ``status`` (BFGS's stop, or ``"cma: <stop reasons>"`` where the polish gave the result,
-        ``"cma: refined: <stop reasons>"`` where its local restart did),
-        ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``probe_rho`` (the
+        ``"cma: refined: <stop reasons>"`` where its local restart did, ``"cma: hopped: <stop reasons>"``
+        where the local restart of a valley a hop ended in did),
+        ``polished_rho`` (each polish's best |rho|max at its ranking step count), ``valleys`` (distinct
+        valleys the hops ended in and followed), ``probe_rho`` (the
         smallest |rho|max of the probe, floored at the resolution like the objective; the result's own
         where no probe point meets the torque limit), ``tolerant_rho`` and ``needle_rho`` (the largest
         |rho|max of the tolerance checks within :data:`TOLERANCE_RADIUS` and :data:`NEEDLE_RADIUS`, floored
@@ -519,7 +536,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
     b = int(np.argmin(res["f"]))
     xb = res["X"][b]
     status, iterations = str(res["status"][b]), int(res["iterations"][b])
-    polished = []
+    polished, hopped = [], 0
     if polish is not None:
         def ranked(X, steps):
             return over_torque(np.exp(X), values(X, steps=steps))
@@ -560,12 +577,36 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
                 if fr < fp_:
                     p_ = {**r_, "status": "refined: " + r_["status"]}
             polished.append(p_)
+        fb = res["f"][b]
         if polished:
             Xp = np.array([p_["x"] for p_ in polished])
             fp = evaluate(Xp, False)[0]  # at the search's tolerance
             j = int(np.argmin(fp))
-            if fp[j] < res["f"][b]:
-                xb, status, iterations = Xp[j], "cma: " + polished[j]["status"], int(res["iterations"][ends[j]])
+            if fp[j] < fb:
+                xb, fb, status, iterations = Xp[j], fp[j], "cma: " + polished[j]["status"], int(res["iterations"][ends[j]])
+        if polish["hops"] and fb > math.log(floor):  # (below the resolution, nothing is lower)
+            # the hops: short local restarts from random points near the best point, ranked at its step count; each
+            # distinct valley they end in (DISTINCT_START from the best point and from every better hop's end) is
+            # followed by a full local restart, which replaces the best point only where it is lower at the search's
+            # tolerance (which of several narrow valleys near a minimum leads lowest shows only at their ends)
+            steps = rank_steps(xb)
+            rng = np.random.default_rng(seed)
+            hop_ends = [cma_box(lambda X, steps=steps: ranked(X, steps), np.clip(xb + rng.normal(0.0, HOP_RADIUS, G), lo, hi),
+                                lo, hi, sigma=polish["refine"], evaluations=min(polish["evaluations"], HOP_EVALUATIONS),
+                                popsize=REFINE_POPSIZE, seed=seed + 1 + h) for h in range(polish["hops"])]
+            valleys = [xb]
+            for e in sorted(hop_ends, key=lambda e: e["f"]):
+                if np.isfinite(e["f"]) and all(np.max(np.abs(e["x"] - y)) > DISTINCT_START for y in valleys):
+                    valleys.append(e["x"])
+            followed = [cma_box(lambda X, steps=steps: ranked(X, steps), x, lo, hi, sigma=polish["refine"],
+                                evaluations=min(polish["evaluations"], REFINE_EVALUATIONS), popsize=REFINE_POPSIZE,
+                                seed=seed + 1) for x in valleys[1:]]
+            hopped = len(followed)
+            if followed:
+                fh = evaluate(np.array([p_["x"] for p_ in followed]), False)[0]  # at the search's tolerance
+                j = int(np.argmin(fh))
+                if fh[j] < fb:
+                    xb, fb, status = followed[j]["x"], fh[j], "cma: hopped: " + followed[j]["status"]
     s, k = sens(xb[None])
     gains = {n: float(k[0, i]) for i, n in enumerate(names)}
     rho_min = float(s.rho_max[0])
@@ -597,7 +638,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             "engine_calls": count["calls"], "iterations": iterations, "status": status,
             "at_bound": at_bound, "on_constraint": on_constraint, "peak_torque": torque, "active": active,
             "stationarity": stat, "start_rho": np.exp(res["f"]).tolist(), "resolved": bool(rho_min >= floor),
-            "polished_rho": [float(np.exp(p_["f"])) for p_ in polished],
+            "polished_rho": [float(np.exp(p_["f"])) for p_ in polished], "valleys": hopped,
             "probe_rho": probe_rho, "tolerant_rho": tolerant_rho, "needle_rho": needle_rho,
             "note": result_note(rho_min, floor, status, probe_rho, needle_rho)}
 
@@ -654,6 +695,7 @@ def _bound_note(rho_min: float, floor: float, status: str, probe_rho: float) -> 
         notes.append("the search stopped at its iteration limit")
     if "maxfevals" in status:
         notes.append("the polish's local restart stopped at its evaluation limit" if "refined" in status else
+                     "a hop's local restart stopped at its evaluation limit" if "hopped" in status else
                      "the polish stopped at its evaluation limit")
     return "; ".join(notes) + ": rho_min and the decay rate are upper bounds" if notes else ""
 
