@@ -8,7 +8,8 @@ import pytest
 import yaml
 
 import flexstudy
-from flexstudy.design.fastest import bfgs_box, check_box, check_polish, cma_box, fastest_decay, fastest_table, min_norm_hull
+from flexstudy.design.fastest import (bfgs_box, check_box, check_polish, cma_box, fastest_decay, fastest_table, hop_valleys,
+                                     min_norm_hull)
 from flexstudy.design.study import design_gains
 from flexstudy.design.targets import decay_rate
 from flexstudy.errors import ConfigError
@@ -323,33 +324,37 @@ def test_tr_config_budget_agrees_with_a_larger_one(tr_arm):
     assert abs(sa - sb) <= 0.02 * abs(sb)
 
 
-def test_the_hops_leave_the_polish_s_valley_for_a_lower_one(tr_arm):
-    """T-R at pi, from the end point of the config's polish (its local restart stays in this valley at tol 1e-9 to
-    1e-11, docs/designs.md): the hops end in other valleys, and the one whose local restart goes lowest replaces the
-    start; the result's |rho|max, checked at a fixed 16384 steps (another discretisation than the search's), is
-    below a third of the start's, and the status and ``valleys`` say the hops gave it.  Hops are skipped where the
-    best point is already below the resolution."""
+def _two_cones(X):
+    """min(1 + 50 |x - a|_1, 0.5 + 50 |x - b|_1), a = (0, 0), b = (0.15, -0.1): a strict local minimum at a (the other
+    cone is 13 there) and the global minimum 0.5 at b, 0.15 away in the max-norm."""
+    X = np.atleast_2d(X)
+    return np.minimum(1 + 50 * np.abs(X).sum(1), 0.5 + 50 * np.abs(X - [0.15, -0.1]).sum(1))
+
+
+def test_the_hops_leave_a_local_minimum_for_a_lower_valley():
+    """From the local minimum a of two cones, a local restart stays at a; the hops' distinct valleys include b's,
+    whose full restart reaches the global minimum; no hops, no restarts."""
+    lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    x = np.zeros(2)
+    stay = cma_box(_two_cones, x, lo, hi, sigma=0.01, evaluations=3000, popsize=32, seed=1)
+    assert stay["f"] == pytest.approx(1.0, abs=1e-3)
+    followed = hop_valleys(_two_cones, _two_cones, x, lo, hi, hops=16, sigma=0.01)
+    assert followed and all(np.max(np.abs(r["x"])) > 0.05 for r in followed)  # none is a again
+    best = min(followed, key=lambda r: r["f"])
+    assert np.max(np.abs(best["x"] - [0.15, -0.1])) <= 1e-4 and best["f"] == pytest.approx(0.5, abs=1e-3)
+    assert best["evaluations"] <= 3000 + 32
+    assert hop_valleys(_two_cones, _two_cones, x, lo, hi, hops=0, sigma=0.01) == []
+
+
+def test_no_hops_below_the_resolution(tr_arm):
+    """T-R at pi from gains where |rho|max is below the resolution (8.4e-8 < 1e-7): the hops do not run."""
     box = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["studies"]["tr_manipulator"]["fastest_decay"]["box"]
-    start = {"kp1": 29.992043561634233, "kp2": 0.13159483385213888, "kd1": 12.962862731409958,
-             "kd2": 0.01913219937315389}  # where the config's budget A stops (rho_min 6.25e-7)
-    w = math.pi
-    names = list(tr_arm.gain_names)
-
-    def fixed(g):
-        return float(flexstudy.floquet(tr_arm, w, {n: np.array([g[n]]) for n in names}, steps=16384).rho_max[0])
-
-    rho0 = fixed(start)
-    kw = dict(starts_from=[start], candidates=0, starts=1, maxiter=1)
-    r = fastest_decay(tr_arm, w, box, polish={"evaluations": 64, "sigma": 0.01, "refine": 0.01, "hops": 8}, **kw)
-    assert r["status"].startswith("cma: hopped: ") and r["valleys"] >= 1
-    assert fixed(r["gains"]) < rho0 / 3
-    assert fixed(r["gains"]) == pytest.approx(r["rho_min"], rel=0.05)
-    # from a point below the resolution (the config's budget with its hops stops there, |rho|max 8.4e-8) no hops run
     deep = {"kp1": 29.425183195968053, "kp2": 0.14305727781501287, "kd1": 12.848363877133616,
             "kd2": 0.022989964096766437}
-    r = fastest_decay(tr_arm, w, box, polish={"evaluations": 64, "sigma": 0.01, "refine": 0.01, "hops": 8},
-                      **{**kw, "starts_from": [deep]})
+    r = fastest_decay(tr_arm, math.pi, box, starts_from=[deep], candidates=0, starts=1, maxiter=1,
+                      polish={"evaluations": 64, "popsize": 4, "sigma": 1e-4, "refine": 0.01, "hops": 16})
     assert not r["resolved"] and r["valleys"] == 0 and "hopped" not in r["status"]
+    assert "below the engine's resolution" in r["note"]
 
 
 def test_check_moduli_never_passes_a_nan_on():

@@ -40,8 +40,9 @@ of the periodic response:
   at pi); it replaces the polish's point only where it is lower at the search's tolerance.  The
   polish's best point is re-evaluated at the search's tolerance and replaces the BFGS point only
   where it is lower there.  Optionally (``hops``, with ``refine``), ``hops`` short local restarts
-  (first step ``refine``, at most :data:`HOP_EVALUATIONS` values each) start from random points
-  about the best point (normal, :data:`HOP_RADIUS` in ln k per gain); each distinct valley they
+  (first step ``refine``, at most :data:`HOP_EVALUATIONS` values each, ranked at the coarser step
+  count of :data:`HOP_RTOL`) start from random points about the best point (normal,
+  :data:`HOP_RADIUS` in ln k per gain); each distinct valley they
   end in (:data:`DISTINCT_START` from the best point and from every better hop's end) is followed
   by a full local restart, which replaces the best point only where it is lower at the search's
   tolerance.  Near a minimum where multipliers coalesce, several narrow valleys run side by side,
@@ -80,7 +81,7 @@ from ..engine.stability import floquet
 from ..errors import ConfigError
 from .targets import decay_rate
 
-__all__ = ["gain_box", "fastest_decay", "fastest_table", "bfgs_box", "cma_box", "min_norm_hull", "check_box",
+__all__ = ["gain_box", "fastest_decay", "fastest_table", "bfgs_box", "cma_box", "hop_valleys", "min_norm_hull", "check_box",
            "check_polish", "check_points", "check_moduli", "result_note", "POLISH_DEFAULTS"]
 
 log = logging.getLogger(__name__)
@@ -137,8 +138,9 @@ POLISH_DEFAULTS = {"starts": 1, "evaluations": 30000, "sigma": 0.3, "popsize": 3
 #: The population and the largest number of values of the polish's local restart (``refine``).
 REFINE_POPSIZE, REFINE_EVALUATIONS = 32, 3000
 #: The hops (``hops``): short local restarts from random points, normally distributed about the best point with
-#: HOP_RADIUS in ln k per gain, of at most HOP_EVALUATIONS values each.
-HOP_RADIUS, HOP_EVALUATIONS = 0.1, 1000
+#: HOP_RADIUS in ln k per gain, of at most HOP_EVALUATIONS values each, ranked at the smallest step count 64 * 2^j
+#: whose |rho|max at the best point agrees with the adaptive value to HOP_RTOL.
+HOP_RADIUS, HOP_EVALUATIONS, HOP_RTOL = 0.1, 1000, 1e-4
 
 
 def min_norm_hull(V: np.ndarray) -> np.ndarray:
@@ -328,6 +330,46 @@ def cma_box(values, x0, lo, hi, sigma: float = 0.3, evaluations: int = 30000, po
         es.tell(list(X), np.where(np.isfinite(f), f, 1e300).tolist())
     x = np.clip(np.asarray(es.result.xbest, dtype=float), lo, hi)
     return {"x": x, "f": float(es.result.fbest), "evaluations": n, "status": ",".join(sorted(es.stop()))}
+
+
+def hop_valleys(coarse, fine, x, lo, hi, hops: int, sigma: float, evaluations: int = 30000, seed: int = 0) -> list:
+    """The hops of the polish (module docstring): the full local restarts of the distinct valleys that short local
+    restarts from random points about ``x`` end in.
+
+    Parameters
+    ----------
+    coarse, fine : callable
+        ``f(X)`` with X (p, G) returns the values (p,) the hops and the full restarts rank by (``inf``: infeasible).
+    x : ndarray, shape (G,)
+        The best point so far.
+    lo, hi : ndarray, shape (G,)
+        The box.
+    hops : int
+        Short local restarts, each from ``x`` plus a normal vector of :data:`HOP_RADIUS` per coordinate (clipped
+        to the box), first step ``sigma``, at most :data:`HOP_EVALUATIONS` values (and ``evaluations``).
+    evaluations : int
+        Largest number of values of one restart (with :data:`HOP_EVALUATIONS` and :data:`REFINE_EVALUATIONS`).
+    seed : int
+        Seed of the random start points and of the strategies' sampling.
+
+    Returns
+    -------
+    list of dict
+        :func:`cma_box` results of the full restarts (first step ``sigma``, :data:`REFINE_POPSIZE`, at most
+        :data:`REFINE_EVALUATIONS` values), one per hop end farther than :data:`DISTINCT_START` (max-norm) from
+        ``x`` and from every better hop end; empty where there is none.
+    """
+    x = np.asarray(x, dtype=float)
+    rng = np.random.default_rng(seed)
+    ends = [cma_box(coarse, np.clip(x + rng.normal(0.0, HOP_RADIUS, x.size), lo, hi), lo, hi, sigma=sigma,
+                    evaluations=min(evaluations, HOP_EVALUATIONS), popsize=REFINE_POPSIZE, seed=seed + 1 + h)
+            for h in range(int(hops))]
+    valleys = [x]
+    for e in sorted(ends, key=lambda e: e["f"]):
+        if np.isfinite(e["f"]) and all(np.max(np.abs(e["x"] - y)) > DISTINCT_START for y in valleys):
+            valleys.append(e["x"])
+    return [cma_box(fine, v, lo, hi, sigma=sigma, evaluations=min(evaluations, REFINE_EVALUATIONS),
+                    popsize=REFINE_POPSIZE, seed=seed + 1) for v in valleys[1:]]
 
 
 def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
@@ -546,9 +588,9 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             if len(ends) < polish["starts"] and np.isfinite(res["f"][i]) and \
                     all(np.max(np.abs(res["X"][i] - res["X"][j])) > DISTINCT_START for j in ends):
                 ends.append(i)
-        def rank_steps(x):
+        def rank_steps(x, rtol=RANK_RTOL):
             # the ranking's step count: the smallest 64 * 2^j whose |rho|max at x agrees with the adaptive value
-            # to RANK_RTOL (a fixed count is a smooth function of the gains, unlike the adaptive one, and near a
+            # to rtol (a fixed count is a smooth function of the gains, unlike the adaptive one, and near a
             # coalescence far cheaper; the result is re-evaluated adaptively below)
             g_ = {n: np.exp(x)[None, g] for g, n in enumerate(names)}
             ref = float(floquet(arm, omega, g_, tol=tol).rho_max[0])
@@ -556,7 +598,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             steps = 64
             while steps < 2 * MAX_RANK_STEPS:
                 count["calls"] += 1
-                if abs(float(floquet(arm, omega, g_, steps=steps).rho_max[0]) / ref - 1.0) <= RANK_RTOL:
+                if abs(float(floquet(arm, omega, g_, steps=steps).rho_max[0]) / ref - 1.0) <= rtol:
                     break
                 steps *= 2
             return min(steps, MAX_RANK_STEPS)
@@ -585,22 +627,14 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             if fp[j] < fb:
                 xb, fb, status, iterations = Xp[j], fp[j], "cma: " + polished[j]["status"], int(res["iterations"][ends[j]])
         if polish["hops"] and fb > math.log(floor):  # (below the resolution, nothing is lower)
-            # the hops: short local restarts from random points near the best point, ranked at its step count; each
-            # distinct valley they end in (DISTINCT_START from the best point and from every better hop's end) is
-            # followed by a full local restart, which replaces the best point only where it is lower at the search's
-            # tolerance (which of several narrow valleys near a minimum leads lowest shows only at their ends)
-            steps = rank_steps(xb)
-            rng = np.random.default_rng(seed)
-            hop_ends = [cma_box(lambda X, steps=steps: ranked(X, steps), np.clip(xb + rng.normal(0.0, HOP_RADIUS, G), lo, hi),
-                                lo, hi, sigma=polish["refine"], evaluations=min(polish["evaluations"], HOP_EVALUATIONS),
-                                popsize=REFINE_POPSIZE, seed=seed + 1 + h) for h in range(polish["hops"])]
-            valleys = [xb]
-            for e in sorted(hop_ends, key=lambda e: e["f"]):
-                if np.isfinite(e["f"]) and all(np.max(np.abs(e["x"] - y)) > DISTINCT_START for y in valleys):
-                    valleys.append(e["x"])
-            followed = [cma_box(lambda X, steps=steps: ranked(X, steps), x, lo, hi, sigma=polish["refine"],
-                                evaluations=min(polish["evaluations"], REFINE_EVALUATIONS), popsize=REFINE_POPSIZE,
-                                seed=seed + 1) for x in valleys[1:]]
+            # the hops: short local restarts from random points near the best point, ranked at the coarser step count
+            # of HOP_RTOL there (they only tell the valleys apart); each distinct valley they end in (DISTINCT_START
+            # from the best point and from every better hop's end) is followed by a full local restart ranked like the
+            # polish, which replaces the best point only where it is lower at the search's tolerance (which of several
+            # narrow valleys near a minimum leads lowest shows only at their ends)
+            coarse, steps = rank_steps(xb, HOP_RTOL), rank_steps(xb)
+            followed = hop_valleys(lambda X: ranked(X, coarse), lambda X: ranked(X, steps), xb, lo, hi,
+                                   polish["hops"], polish["refine"], polish["evaluations"], seed)
             hopped = len(followed)
             if followed:
                 fh = evaluate(np.array([p_["x"] for p_ in followed]), False)[0]  # at the search's tolerance
