@@ -115,7 +115,7 @@ studies:
     fastest_decay:
       box: {kp1: [0.1, 30.0], kp2: [0.01, 30.0], kd1: [0.01, 40.0], kd2: [0.01, 40.0]}  # N/m, N m/rad, N s/m, N m s/rad
       # Off in the default run: its minima lie where multipliers coalesce (needles), BFGS alone stops 14-33 %
-      # short of them, and the CMA-ES polish, its restart and hops that reach them cost about 8 minutes for the
+      # short of them, and the CMA-ES polish, its restart and hops that reach them cost about 6 minutes for the
       # five cases (docs/designs.md).  `enabled: true` (or delete the line) runs it.
       enabled: false
       candidates: 16

@@ -196,11 +196,15 @@ def test_min_norm_hull():
 
 def test_target_from_the_reference_gains(single_link_arm):
     """Single-link arm at 10 pi, box kp1 in [0.5, 1000], kd1 in [0.1, 100]: sigma_min <= -50 1/s from (20, 6)
-    alone in at most 200 evaluated points."""
+    alone in at most 200 evaluated points; capped at 10 BFGS iterations, in at most 200 engine solves (values,
+    tangents and their refinements)."""
     w = 10 * math.pi
     r = fastest_decay(single_link_arm, w, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1)
     assert decay_rate(r["rho_min"], w) <= -50.0
     assert r["evaluations"] <= 200
+    r10 = fastest_decay(single_link_arm, w, BOX, starts_from=[{"kp1": 20.0, "kd1": 6.0}], candidates=0, starts=1,
+                        maxiter=10)
+    assert decay_rate(r10["rho_min"], w) <= -50.0 and r10["engine_calls"] <= 200
     assert r["liouville_residual"] < 1e-9 and r["at_bound"] == [] and len(r["active"]) >= 1
     # not beaten by a brute-force grid of the box (ln k, 40 x 40)
     kp, kd = np.meshgrid(np.geomspace(*BOX["kp1"], 40), np.geomspace(*BOX["kd1"], 40))
