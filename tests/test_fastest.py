@@ -135,13 +135,17 @@ def _slowest_near(arm, w, gains, radius, n=32, seed=5):
 
 
 def test_the_note_names_a_needle_and_only_a_needle():
-    """The needle clause follows its definition: ln of the slowest |rho|max within 1e-6 above 0.98 ln rho_min;
-    never for an unresolved or an unstable rho_min."""
+    """The needle clause follows its definition: ln of the slowest |rho|max within 1e-6 above 0.98 ln rho_min, or
+    0.98 ln floor where rho_min is below the resolution floor; never for an unstable rho_min."""
     from flexstudy.design.fastest import result_note
 
     assert "a needle" in result_note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.97)
     assert result_note(1e-5, 1e-7, "cma: tolfun", needle_rho=1e-5 ** 0.99) == ""
-    assert "a needle" not in result_note(1e-8, 1e-7, "gradient", needle_rho=1e-5)  # unresolved: its own note
+    # unresolved: against the resolution 1e-7 (ln 1e-5 / ln 1e-7 = 5/7: 28.6 % slower), besides its own note
+    n = result_note(1e-8, 1e-7, "gradient", needle_rho=1e-5)
+    assert "below the engine's resolution" in n and "up to 28.6 % slower than at the resolution" in n
+    assert "a needle" not in result_note(1e-8, 1e-7, "gradient", needle_rho=1e-7 ** 0.99)
+    assert "a needle" not in result_note(1e-8, 1e-7, "gradient", needle_rho=1e-9)  # all below the resolution
     assert result_note(1.5, 1e-7, "gradient", needle_rho=2.0) == ""
 
 

@@ -707,13 +707,16 @@ def result_note(rho_min: float, floor: float, status: str, probe_rho: float = fl
     """What a result is when it is not a point where the search stopped on its own: below the engine's
     resolution, at the iteration or evaluation limit, or beaten by the probe (rho_min and the decay rate are
     then upper bounds); and whether it is a needle (gains within :data:`NEEDLE_RADIUS` in ln k decay slower by
-    more than :data:`NEEDLE_AGREE`: where the search stops on it decides the value)."""
+    more than :data:`NEEDLE_AGREE` than rho_min, or than the resolution ``floor`` where rho_min is below it: where
+    the search stops on it decides the value)."""
     bound = _bound_note(rho_min, floor, status, probe_rho)
     needle = ""
-    if floor <= rho_min < 1 and np.isfinite(needle_rho) and \
-            math.log(max(needle_rho, floor)) > (1 - NEEDLE_AGREE) * math.log(rho_min):
+    counted = max(rho_min, floor)  # below the resolution, the decay the search counts is the resolution's
+    if counted < 1 and np.isfinite(needle_rho) and \
+            math.log(max(needle_rho, floor)) > (1 - NEEDLE_AGREE) * math.log(counted):
         needle = (f"a needle: gains within {NEEDLE_RADIUS:g} in ln k decay up to "
-                  f"{100 * (1 - math.log(max(needle_rho, floor)) / math.log(rho_min)):.1f} % slower: where the search "
+                  f"{100 * (1 - math.log(max(needle_rho, floor)) / math.log(counted)):.1f} % slower"
+                  f"{' than at the resolution' if rho_min < floor else ''}: where the search "
                   f"stops on it decides the decay rate found")
     return "; ".join(n for n in (bound, needle) if n)
 
