@@ -384,3 +384,6 @@ def test_the_note_names_which_stage_hit_its_evaluation_limit():
     assert result_note(1e-3, 1e-7, "cma: refined: maxfevals").startswith(
         "the polish's local restart stopped at its evaluation limit")
     assert result_note(1e-3, 1e-7, "cma: refined: tolfunhist") == ""
+    assert result_note(1e-3, 1e-7, "cma: hopped: maxfevals").startswith(
+        "a hop's local restart stopped at its evaluation limit")
+    assert result_note(1e-3, 1e-7, "cma: hopped: tolfunhist") == ""
