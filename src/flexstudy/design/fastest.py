@@ -355,8 +355,7 @@ def hop_valleys(coarse, fine, x, lo, hi, hops: int, sigma: float, evaluations: i
     Returns
     -------
     list of dict
-        :func:`cma_box` results of the full restarts (first step ``sigma``, :data:`REFINE_POPSIZE`, at most
-        :data:`REFINE_EVALUATIONS` values), one per hop end farther than :data:`DISTINCT_START` (max-norm) from
+        :func:`local_restart` results (first step ``sigma``), one per hop end farther than :data:`DISTINCT_START` (max-norm) from
         ``x`` and from every better hop end; empty where there is none.
     """
     x = np.asarray(x, dtype=float)
@@ -368,8 +367,15 @@ def hop_valleys(coarse, fine, x, lo, hi, hops: int, sigma: float, evaluations: i
     for e in sorted(ends, key=lambda e: e["f"]):
         if np.isfinite(e["f"]) and all(np.max(np.abs(e["x"] - y)) > DISTINCT_START for y in valleys):
             valleys.append(e["x"])
-    return [cma_box(fine, v, lo, hi, sigma=sigma, evaluations=min(evaluations, REFINE_EVALUATIONS),
-                    popsize=REFINE_POPSIZE, seed=seed + 1) for v in valleys[1:]]
+    return [local_restart(fine, v, lo, hi, sigma, evaluations, seed + 1) for v in valleys[1:]]
+
+
+def local_restart(values, x, lo, hi, sigma: float, evaluations: int = 30000, seed: int = 1) -> dict:
+    """:func:`cma_box` from ``x`` with first step ``sigma``, :data:`REFINE_POPSIZE` and at most
+    :data:`REFINE_EVALUATIONS` (and ``evaluations``) values: the polish's local restart (``refine``) and the full
+    restart of each valley the hops end in."""
+    return cma_box(values, x, lo, hi, sigma=sigma, evaluations=min(evaluations, REFINE_EVALUATIONS),
+                   popsize=REFINE_POPSIZE, seed=seed)
 
 
 def check_polish(polish, where: str = "fastest_decay.polish") -> dict | None:
@@ -588,33 +594,33 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             if len(ends) < polish["starts"] and np.isfinite(res["f"][i]) and \
                     all(np.max(np.abs(res["X"][i] - res["X"][j])) > DISTINCT_START for j in ends):
                 ends.append(i)
-        def rank_steps(x, rtol=RANK_RTOL):
-            # the ranking's step count: the smallest 64 * 2^j whose |rho|max at x agrees with the adaptive value
-            # to rtol (a fixed count is a smooth function of the gains, unlike the adaptive one, and near a
-            # coalescence far cheaper; the result is re-evaluated adaptively below)
+        def rank_steps(x, rtols=(RANK_RTOL,)):
+            # the ranking's step counts: per rtol, the smallest 64 * 2^j whose |rho|max at x agrees with the
+            # adaptive value to it (a fixed count is a smooth function of the gains, unlike the adaptive one, and
+            # near a coalescence far cheaper; the result is re-evaluated adaptively below), all in one pass
             g_ = {n: np.exp(x)[None, g] for g, n in enumerate(names)}
             ref = float(floquet(arm, omega, g_, tol=tol).rho_max[0])
             count["calls"] += 1
+            found = [None] * len(rtols)
             steps = 64
-            while steps < 2 * MAX_RANK_STEPS:
+            while steps <= MAX_RANK_STEPS and None in found:
                 count["calls"] += 1
-                if abs(float(floquet(arm, omega, g_, steps=steps).rho_max[0]) / ref - 1.0) <= rtol:
-                    break
+                err = abs(float(floquet(arm, omega, g_, steps=steps).rho_max[0]) / ref - 1.0)
+                found = [f if f is not None else (steps if err <= r else None) for f, r in zip(found, rtols)]
                 steps *= 2
-            return min(steps, MAX_RANK_STEPS)
+            return [MAX_RANK_STEPS if f is None else f for f in found]
 
         for j, i in enumerate(ends):
-            steps = rank_steps(res["X"][i])
+            steps, = rank_steps(res["X"][i])
             p_ = cma_box(lambda X, steps=steps: ranked(X, steps), res["X"][i], lo, hi, sigma=polish["sigma"],
                          evaluations=polish["evaluations"], popsize=polish["popsize"], seed=seed + 1 + j)
             if polish["refine"] > 0:
                 # a local restart from the polish's best point: a fresh covariance and a small first step, ranked
                 # at the step count of that point (the large population's strategy stops where its covariance
                 # has grown too ill-conditioned to follow a narrow valley on)
-                steps = rank_steps(p_["x"])
-                r_ = cma_box(lambda X, steps=steps: ranked(X, steps), p_["x"], lo, hi, sigma=polish["refine"],
-                             evaluations=min(polish["evaluations"], REFINE_EVALUATIONS), popsize=REFINE_POPSIZE,
-                             seed=seed + 1 + j)
+                steps, = rank_steps(p_["x"])
+                r_ = local_restart(lambda X, steps=steps: ranked(X, steps), p_["x"], lo, hi, polish["refine"],
+                                   polish["evaluations"], seed + 1 + j)
                 fr, fp_ = values(np.array([r_["x"], p_["x"]]), tol=tol)  # both at the search's tolerance
                 if fr < fp_:
                     p_ = {**r_, "status": "refined: " + r_["status"]}
@@ -632,7 +638,7 @@ def fastest_decay(arm, omega: float, box: dict, starts_from=(), candidates: int 
             # from the best point and from every better hop's end) is followed by a full local restart ranked like the
             # polish, which replaces the best point only where it is lower at the search's tolerance (which of several
             # narrow valleys near a minimum leads lowest shows only at their ends)
-            coarse, steps = rank_steps(xb, HOP_RTOL), rank_steps(xb)
+            coarse, steps = rank_steps(xb, (HOP_RTOL, RANK_RTOL))
             followed = hop_valleys(lambda X: ranked(X, coarse), lambda X: ranked(X, steps), xb, lo, hi,
                                    polish["hops"], polish["refine"], polish["evaluations"], seed)
             hopped = len(followed)
